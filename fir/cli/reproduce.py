@@ -1,0 +1,69 @@
+"""``fir-rig reproduce``: recompute the paper's claims and figures on the emulated rig."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from .common import UsageError, add_cost_option, cost_table
+
+__all__ = ["register"]
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "reproduce", help="recompute the paper's claims and figures; write a report",
+        description="Run every experiment of the reproduction on the emulated rig and write "
+                    "DIR/report.md, DIR/results.json and the figures (PNG). Prints the claims "
+                    "table: the paper's figure, the emulator's, and whether they agree.")
+    p.add_argument("--out", metavar="DIR", default="reproduction",
+                   help="output folder (default: ./reproduction)")
+    p.add_argument("--quick", action="store_true",
+                   help="smaller samples and shorter traces (under a minute)")
+    p.add_argument("--seed", type=int, default=1, help="seed of every random draw (default 1)")
+    p.add_argument("--only", metavar="NAME,...", default=None,
+                   help="run only these experiments (see --list)")
+    p.add_argument("--list", action="store_true", help="list the experiments and exit")
+    p.add_argument("--json", action="store_true", help="print results.json instead of the table")
+    add_cost_option(p)
+    p.set_defaults(func=_run)
+
+
+def _run(args: argparse.Namespace) -> int:
+    from fir.reproduce.report import claims_table
+    from fir.reproduce.runner import EXPERIMENTS, reproduce
+    import importlib
+
+    if args.list:
+        for name in EXPERIMENTS:
+            print(f"{name:14s} {importlib.import_module(f'fir.reproduce.{name}').TITLE}")
+        return 0
+    costs = cost_table(args)
+    only = None
+    if args.only:
+        only = tuple(s.strip() for s in args.only.split(",") if s.strip())
+        unknown = [s for s in only if s not in EXPERIMENTS]
+        if unknown or not only:
+            raise UsageError(f"--only: unknown experiment {', '.join(unknown) or repr(args.only)}; "
+                             f"known: {', '.join(EXPERIMENTS)}")
+    out = Path(args.out)
+    if out.exists() and not out.is_dir():
+        raise UsageError(f"--out: {out} exists and is not a folder")
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise UsageError(f"--out: cannot create {out}: {exc.strerror}") from None
+
+    def say(text: str) -> None:
+        sys.stderr.write(text + "\n")
+        sys.stderr.flush()
+
+    results = reproduce(out, costs=costs, quick=args.quick, seed=args.seed, say=say, only=only)
+    if args.json:
+        import json
+        print(json.dumps(results, indent=2))
+    else:
+        print(claims_table(results["claims"]))
+        print(f"\nreport: {out / 'report.md'}   results: {out / 'results.json'}")
+    return 0

@@ -1,0 +1,60 @@
+"""What every experiment of the reproduction is given."""
+
+from __future__ import annotations
+
+import logging
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Callable
+
+from vme_sim.costs import CostTable
+
+__all__ = ["Context"]
+
+log = logging.getLogger(__name__)
+
+
+@dataclass
+class Context:
+    """Settings shared by the experiments of one reproduction run.
+
+    Attributes
+    ----------
+    costs : CostTable
+        The host's cost table; every figure that depends on time comes from it.
+    out_dir : Path
+        Where figures are written (PNG).
+    quick : bool
+        Smaller samples and shorter traces (the ``--quick`` run, under a minute).
+    seed : int
+        Seed of every random draw of the run.
+    say : callable
+        ``say(text)`` reports progress to the user (stderr in the CLI).
+    figures : dict of str to str
+        File name -> caption of every figure written so far, in order.
+    scene : dict
+        Parameters of the scenes used, for results.json.
+    """
+
+    costs: CostTable
+    out_dir: Path
+    quick: bool = False
+    seed: int = 1
+    say: Callable[[str], None] = field(default=lambda text: None)
+    figures: dict[str, str] = field(default_factory=dict)
+    scene: dict = field(default_factory=dict)
+
+    def figure_path(self, name: str, caption: str) -> Path:
+        """Path for figure ``name`` (a PNG file name) in the output folder.
+
+        ``caption`` is one or two sentences that say what the figure shows and
+        how to read it; the report prints it under the figure.
+        """
+        if not name.endswith(".png") or "/" in name:
+            raise ValueError(f"figure name must be a plain .png file name, got {name!r}")
+        self.figures[name] = caption
+        return self.out_dir / name
+
+    def pick(self, full, quick):
+        """``quick`` in a quick run, ``full`` otherwise."""
+        return quick if self.quick else full
