@@ -125,7 +125,7 @@ def run(ctx: Context) -> list[Claim]:
         f"{a['probe_speedup_needed']:.1f} times cheaper than a FIR matrix point (plausible: a raster "
         f"loop only adds a constant to an address, while a FIR point is computed from the previous "
         f"centre); or (b) a marker of 1/{a['marker_fraction_needed']:g} of the picture height instead "
-        f"of 1/25. Reading "half of the picture" as half of each side (a quarter of the area) still needs "
+        f"of 1/25. Reading 'half of the picture' as half of each side (a quarter of the area) still needs "
         f"{a['points_half_of_each_side_d2']} points. None of these is stated in the paper.")
     return [Claim(
         id="capacity-arithmetic",
