@@ -1,5 +1,6 @@
 """Scenes: what the emulated camera films (markers and other bright objects)."""
 
 from .base import Blobs, Scene
+from .gait import MARKER_NAMES, GaitParams, GaitScene
 
-__all__ = ["Blobs", "Scene"]
+__all__ = ["Blobs", "Scene", "MARKER_NAMES", "GaitParams", "GaitScene"]
