@@ -1,0 +1,98 @@
+"""Streaming per-marker accuracy of FIR results against the truth.
+
+The error of a found marker is the Euclidean distance between the reported
+centre and the true centre in (field line, pixel) units:
+``sqrt((row - true_row)**2 + (col - true_col)**2)``, a field line and a pixel
+counting as one unit each even though a field line is 2.25 times taller than
+a pixel is wide on the picture.  A marker that is visible in the truth but
+not reported lowers its found rate; a marker absent from the truth (``None``)
+does not count towards the found rate (a report of it is counted as a false
+find).  Nothing is kept per field except the first 100 failed fields.
+"""
+
+from __future__ import annotations
+
+import math
+
+__all__ = ["MarkerAccuracy"]
+
+_MAX_FAILED = 100
+
+
+class _Stat:
+    __slots__ = ("expected", "found", "sq", "max", "false")
+
+    def __init__(self) -> None:
+        self.expected = 0
+        self.found = 0
+        self.sq = 0.0
+        self.max = 0.0
+        self.false = 0
+
+
+class MarkerAccuracy:
+    """Accumulate, field by field, how often and how well each marker was found."""
+
+    def __init__(self) -> None:
+        self._stats: dict[str, _Stat] = {}
+        self._failed: list[dict] = []
+        self._n_failed = 0
+        self._fields = 0
+
+    def add(self, truth: dict, result: dict, field: int) -> None:
+        """Add one field.
+
+        Parameters
+        ----------
+        truth : dict
+            ``{marker: [row, col] or None}`` (None = not visible).
+        result : dict
+            A :class:`fir.program.FirProgram` result.
+        field : int
+            Field number, kept for failed fields.
+        """
+        if not isinstance(truth, dict):
+            raise TypeError(f"truth must be a dict {{marker: [row, col] | None}}, got {truth!r}")
+        if not isinstance(result, dict) or "centres" not in result:
+            raise TypeError(f"result must be a FIR result dict with 'centres', got {result!r}")
+        self._fields += 1
+        centres = result["centres"]
+        for name, t in truth.items():
+            st = self._stats.get(name)
+            if st is None:
+                st = self._stats[name] = _Stat()
+            got = centres.get(name)
+            if t is None:
+                if got is not None:
+                    st.false += 1
+                continue
+            st.expected += 1
+            if got is None:
+                continue
+            st.found += 1
+            e = math.hypot(got[0] - t[0], got[1] - t[1])
+            st.sq += e * e
+            if e > st.max:
+                st.max = e
+        reason = result.get("failed")
+        if reason:
+            self._n_failed += 1
+            if len(self._failed) < _MAX_FAILED:
+                self._failed.append({"field": int(field), "reason": str(reason)})
+
+    def to_json(self) -> dict:
+        """``{"markers": {name: {found_rate, error_px_rms, error_px_max, ...}}, "failed_fields", ...}``.
+
+        ``found_rate`` is found / visible (None when never visible); the
+        errors are over found markers (None when none was found).
+        """
+        markers = {}
+        for name, st in self._stats.items():
+            markers[name] = {
+                "found_rate": st.found / st.expected if st.expected else None,
+                "error_px_rms": math.sqrt(st.sq / st.found) if st.found else None,
+                "error_px_max": st.max if st.found else None,
+                "visible": st.expected, "found": st.found, "false_finds": st.false,
+            }
+        return {"fields": self._fields, "markers": markers, "failed_fields": list(self._failed),
+                "failed_count": self._n_failed}

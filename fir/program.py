@@ -1,0 +1,113 @@
+"""The per-field program the rig calls, and a plain-numpy entry point.
+
+:class:`FirProgram` is what the emulated host runs once per field: it takes
+the port of the field just stored and an ``info`` object (only
+``info.index``, the field number, is used) and returns a JSON-able dict::
+
+    {"strategy": "plan",
+     "centres": {"trochanter": [row, col] or None, ...},   # helpers left out
+     "failed": None or "bus error: ..." or "deadline",
+     "markers": {"trochanter": {"probes": n, "reads": n}, ...}}
+
+Centres are (row, col) floats in field lines and pixels.  ``probes`` and
+``reads`` come from the port's ``counts["probe"]`` and ``reads`` when it has
+them (both :class:`fir.port.ArrayPort` and the emulator's port do), measured
+around each matrix; in a matrix of several markers the matrix's probes are
+split at the points where each marker was found and its reads in proportion.
+Helper markers appear in ``markers`` (they cost probes) but not in
+``centres``.  The tracking strategy adds a ``"tracking"`` entry with its state.
+
+References
+----------
+Keemink, Hoek van Dijke and Snijders (1991), sections 2-5.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from .plan import Plan, load_plan
+from .port import ArrayPort
+from .strategies import PlanStrategy, SystematicStrategy, TrackingStrategy
+
+__all__ = ["FirProgram", "find_markers", "STRATEGIES"]
+
+STRATEGIES: tuple[str, ...] = ("plan", "systematic", "tracking")
+
+
+class FirProgram:
+    """FIR as a per-field program: ``program(port, info) -> dict``.
+
+    Parameters
+    ----------
+    plan : Plan, str or path
+        A plan, a built-in plan name (``"gait6"``) or a TOML file.
+    strategy : {"plan", "systematic", "tracking"}
+    points_per_field : int, optional
+        Tracking only: probes per field for the recovery search; ``None`` =
+        no recovery (the program gets stuck when the first marker is lost).
+    region : (row0, row1, col0, col1), optional
+        Systematic only: the region scanned; default the whole picture.
+
+    Raises
+    ------
+    ValueError
+        For an unknown strategy, a bad plan, or an option that does not fit
+        the strategy.
+    """
+
+    def __init__(self, plan: "Plan | str", strategy: str = "plan",
+                 points_per_field: int | None = None, region=None) -> None:
+        if strategy not in STRATEGIES:
+            raise ValueError(f"strategy must be one of {STRATEGIES}, got {strategy!r}")
+        if points_per_field is not None and strategy != "tracking":
+            raise ValueError(f"points_per_field={points_per_field!r} applies to the tracking "
+                             f"strategy only, not {strategy!r}")
+        if region is not None and strategy != "systematic":
+            raise ValueError(f"region={region!r} applies to the systematic strategy only, "
+                             f"not {strategy!r}")
+        self.plan = load_plan(plan)
+        self.strategy = strategy
+        if strategy == "plan":
+            self._impl = PlanStrategy(self.plan)
+        elif strategy == "systematic":
+            self._impl = SystematicStrategy(self.plan, region)
+        else:
+            self._impl = TrackingStrategy(self.plan, points_per_field)
+        self._reported = self.plan.markers
+
+    @property
+    def state(self):
+        """The strategy object, which holds any state kept from field to field."""
+        return self._impl
+
+    def __call__(self, port, info: Any = None) -> dict:
+        index = getattr(info, "index", 0) if info is not None else 0
+        res, extra = self._impl(port, index)
+        centres = {}
+        for nm in self._reported:
+            c = res.centres.get(nm)
+            centres[nm] = None if c is None else [float(c[0]), float(c[1])]
+        out = {"strategy": self.strategy, "centres": centres, "failed": res.failed,
+               "markers": res.markers}
+        out.update(extra)
+        return out
+
+
+def find_markers(image: np.ndarray, plan: "Plan | str" = "gait6") -> dict:
+    """Run a plan once on a plain numpy field (non-zero = white) and return the result dict.
+
+    Parameters
+    ----------
+    image : ndarray, shape (rows, cols)
+        One field, (row, col) in field lines and pixels.
+    plan : Plan, str or path
+
+    Returns
+    -------
+    dict
+        As :class:`FirProgram` returns, with ``strategy = "plan"``.
+    """
+    return FirProgram(plan)(ArrayPort(image), None)
