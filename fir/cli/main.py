@@ -15,6 +15,7 @@ __all__ = ["main", "build_parser"]
 # returning an exit code.
 COMMANDS: tuple[str, ...] = (
     "reproduce",
+    "gait",
 )
 
 
