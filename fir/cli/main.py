@@ -16,6 +16,7 @@ __all__ = ["main", "build_parser"]
 COMMANDS: tuple[str, ...] = (
     "reproduce",
     "gait",
+    "importcmd",
 )
 
 
