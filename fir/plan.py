@@ -43,6 +43,11 @@ Arcs take ``inner_radius``, ``outer_radius``, ``start_angle``, ``end_angle``.
 A matrix of several markers may give ``expect = [[drow, dcol], ...]``, one
 expected position per marker relative to the reference point; found markers
 are named by the nearest expected positions (otherwise in the order found).
+``exclude = ["malleolus"]`` makes a matrix ignore white points inside the
+exclusion areas of earlier markers, for a matrix that cannot be placed far
+enough from the previous marker (3.6); each test is an ``exclusion_check``.
+``clear_anchor = true`` instead drops, once when the plan is built, the
+points that would fall on the anchor marker itself (free at run time).
 
 Errors are :class:`ValueError` with text ``"<file>: <key path>: <what is wrong>"``.
 
@@ -81,7 +86,7 @@ _SHAPE_KEYS: dict[str, dict[str, str]] = {
 _SHAPE_REQUIRED = {"rectangle": ("height", "width"), "triangle": ("length", "angle"),
                    "arc": ("outer_radius", "start_angle", "end_angle")}
 _MATRIX_KEYS = {"name", "marker", "markers", "shape", "anchor", "offset", "helper", "expect",
-                "anchor_range"} | set(_DEFAULTS) | {k for d in _SHAPE_KEYS.values() for k in d}
+                "anchor_range", "exclude", "clear_anchor"} | set(_DEFAULTS) | {k for d in _SHAPE_KEYS.values() for k in d}
 _TOP_KEYS = {"name", "description", "marker_diameter", "picture", "defaults", "matrix"}
 
 
@@ -115,6 +120,9 @@ class MatrixSpec:
     expect : tuple of (float, float) or None
     anchor_range : ((float, float), (float, float)) or None
         Declared range (rows, cols) of the anchor's centre, for plan check.
+    exclude : tuple of str
+        Earlier markers whose exclusion areas this matrix also respects
+        (white points of those markers are ignored, 3.5 and 3.6).
     matrix : SearchMatrix
         The points, as offsets in scan order.
     """
@@ -135,6 +143,7 @@ class MatrixSpec:
     expect: tuple[tuple[float, float], ...] | None
     anchor_range: tuple[tuple[float, float], tuple[float, float]] | None
     matrix: SearchMatrix = field(repr=False)
+    exclude: tuple[str, ...] = ()
 
 
 @dataclass(frozen=True, eq=False)
@@ -417,12 +426,45 @@ def _parse_matrix(err, key, m, defaults, diameter, seen_markers, seen_names) -> 
         if rr[0] > rr[1] or cc[0] > cc[1]:
             raise err(f"{key}.anchor_range", "each range must be [lo, hi] with lo <= hi")
         anchor_range = (rr, cc)
+    exclude: tuple[str, ...] = ()
+    if "exclude" in m:
+        ex = m["exclude"]
+        if not isinstance(ex, list):
+            raise err(f"{key}.exclude", f"must be a list of earlier marker names, got {ex!r}")
+        for j, x in enumerate(ex):
+            _str(err, f"{key}.exclude[{j}]", x)
+            if x not in seen_markers or x in markers:
+                raise err(f"{key}.exclude[{j}]", f"{x!r} is not a marker of an earlier matrix")
+        exclude = tuple(ex)
     matrix = build_matrix(shape, lattice, opts["order"])
+    clear = _bool(err, f"{key}.clear_anchor", m.get("clear_anchor", False))
+    if clear:
+        if anchor == "fixed":
+            raise err(f"{key}.clear_anchor", "needs an anchor marker, not 'fixed'")
+        matrix = _clear_anchor(matrix, offset, diameter)
     if matrix.n_points == 0:
         raise err(f"{key}.shape", f"the {kind} holds no lattice point; make it larger")
     return MatrixSpec(name, markers, shape, anchor, offset, helper, lattice, opts["order"],
                       opts["bounds_check"], opts["exclusion_radius"], opts["centre"],
-                      opts["diameter_check"], opts["allow_sparse"], expect, anchor_range, matrix)
+                      opts["diameter_check"], opts["allow_sparse"], expect, anchor_range, matrix,
+                      exclude)
+
+
+def _clear_anchor(matrix: SearchMatrix, offset, diameter: float) -> SearchMatrix:
+    """Drop the points that fall on the anchor marker itself (section 3.6).
+
+    The anchor's centre lies at ``-offset`` from the reference point (within
+    half a pixel of rounding); points within half a diameter plus one pixel
+    of it, per axis, are removed once, when the plan is built.
+    """
+    a_r = diameter / 2 + 1
+    a_c = diameter * FIELD_ASPECT / 2 + 1
+    keep = ((matrix.rows + offset[0]) / a_r) ** 2 + ((matrix.cols + offset[1]) / a_c) ** 2 > 1
+    rows = matrix.rows[keep].copy()
+    cols = matrix.cols[keep].copy()
+    rows.setflags(write=False)
+    cols.setflags(write=False)
+    return SearchMatrix(matrix.shape, matrix.lattice, matrix.order, rows, cols)
 
 
 def builtin_plans() -> tuple[str, ...]:

@@ -120,7 +120,7 @@ def _probes(port) -> int | None:
 
 
 def search_matrix(port, spec: MatrixSpec, ref_row: int, ref_col: int, ctx: _Ctx | None = None,
-                  plan: Plan | None = None) -> MatrixResult:
+                  plan: Plan | None = None, excluded: list | None = None) -> MatrixResult:
     """Scan one matrix placed at (ref_row, ref_col) and find its marker(s).
 
     Parameters
@@ -131,6 +131,8 @@ def search_matrix(port, spec: MatrixSpec, ref_row: int, ref_col: int, ctx: _Ctx 
         Reference point (field line, pixel).
     ctx, plan
         Per-plan constants; give ``plan`` (or a precomputed ``ctx``).
+    excluded : list of (row, col), optional
+        Centres of earlier markers whose exclusion areas apply (``exclude``).
 
     Returns
     -------
@@ -153,7 +155,8 @@ def search_matrix(port, spec: MatrixSpec, ref_row: int, ref_col: int, ctx: _Ctx 
     markers = spec.markers
     want = len(markers)
     # fast path: one marker, nothing to exclude, no checks (the common case)
-    if want == 1 and not spec.bounds_check and not spec.diameter_check and not m.is_arc:
+    if (want == 1 and not spec.bounds_check and not spec.diameter_check and not m.is_arc
+            and not excluded):
         i = port.scan(rows, cols)
         name = markers[0]
         if i < 0:
@@ -163,10 +166,10 @@ def search_matrix(port, spec: MatrixSpec, ref_row: int, ref_col: int, ctx: _Ctx 
             return MatrixResult({name: (float(r), float(c))}, {name: i + 1})
         ch = _centre(port, spec, ctx, r, c)
         return MatrixResult({name: (ch.row, ch.col)}, {name: i + 1})
-    return _search_general(port, spec, ctx, rows, cols)
+    return _search_general(port, spec, ctx, rows, cols, excluded)
 
 
-def _search_general(port, spec: MatrixSpec, ctx: _Ctx, rows, cols) -> MatrixResult:
+def _search_general(port, spec: MatrixSpec, ctx: _Ctx, rows, cols, excluded) -> MatrixResult:
     n = len(rows)
     markers = spec.markers
     want = len(markers)
@@ -183,6 +186,8 @@ def _search_general(port, spec: MatrixSpec, ctx: _Ctx, rows, cols) -> MatrixResu
     areas: list[tuple[float, float, float, float]] = []   # (row, col, radius_rows, radius_cols)
     er_r = spec.exclusion_radius * ctx.d_r
     er_c = spec.exclusion_radius * ctx.d_c
+    if excluded:
+        areas.extend((float(a[0]), float(a[1]), er_r, er_c) for a in excluded)
     min_h = spec.diameter_check * ctx.d_r
     min_w = spec.diameter_check * ctx.d_c
     start = 0            # next index into srows
@@ -325,8 +330,11 @@ def run_plan(port, plan: Plan, *, first_reference: tuple[float, float] | None = 
             ref = _ref(a, spec.offset)
         p0 = counts["probe"] if counts is not None else 0
         r0 = port.reads if has_reads else 0
+        excl = None
+        if spec.exclude:
+            excl = [centres[x] for x in spec.exclude if centres.get(x) is not None]
         try:
-            mr = search_matrix(port, spec, ref[0], ref[1], ctx)
+            mr = search_matrix(port, spec, ref[0], ref[1], ctx, excluded=excl)
         except (IndexError, TimeoutError) as exc:
             res.failed = failure_reason(exc)
             used = (counts["probe"] - p0) if counts is not None else None
