@@ -17,6 +17,7 @@ COMMANDS: tuple[str, ...] = (
     "reproduce",
     "gait",
     "importcmd",
+    "plan",
 )
 
 
