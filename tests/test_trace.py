@@ -2,12 +2,13 @@
 
 import json
 import zipfile
+from pathlib import Path
 
 import numpy as np
 import pytest
 
 from vme_sim.scene import GaitParams, GaitScene
-from vme_sim.scene.disturb import DisturbedScene, Hide, Tilt
+from vme_sim.scene.disturb import DisturbedScene, Hide, Tilt, scene_from_params
 from vme_sim.scene.trace import (TRACE_VERSION, Trace, TraceError, TraceScene, load_trace,
                                  record_trace, save_trace)
 from vme_sim.video import FIELD_NS
@@ -182,3 +183,21 @@ def test_record_bad_arguments():
         record_trace(s, 5, fine_rate_hz=300)
     with pytest.raises(TypeError, match="scene"):
         record_trace("gait", 5)
+
+
+COMMITTED = Path(__file__).resolve().parents[1] / "traces"
+
+
+@pytest.mark.parametrize("name", ["gait_seed0.npz", "gait_disturbed_seed1.npz"])
+def test_committed_traces_match_their_scene(name):
+    """Each committed trace loads, is small, and equals the scene its header describes."""
+    path = COMMITTED / name
+    if not path.is_file():
+        pytest.skip(f"{path} not present")
+    assert path.stat().st_size < 300_000
+    tr = load_trace(path)
+    scene = scene_from_params(tr.header["scene"])
+    got = TraceScene(tr).markers(tr.t_ns)
+    want = scene.markers(tr.t_ns)
+    assert np.array_equal(got.row, want.row) and np.array_equal(got.visible, want.visible)
+    assert np.array_equal(TraceScene(tr).extras(tr.t_ns).col, scene.extras(tr.t_ns).col)
