@@ -1,0 +1,657 @@
+"""The CCD camera: turns a scene into the analogue video of one field.
+
+Field ``k`` has parity ``p = k & 1``; its field row ``i`` samples frame row
+``2*i + p`` and its pixel ``c`` samples column ``c`` (pixel centres at whole
+numbers).  The charge of field ``k`` is transferred in the vertical blanking
+just before the field is sent, so its exposure window *ends* at
+``field_start_ns(k)`` and starts one exposure length earlier.
+
+Exposure models
+---------------
+:class:`Interline`
+    The paper's Sony AVC-D5CE: every sensor line integrates for a whole
+    frame time (40 ms), so the windows of consecutive fields overlap by half.
+:class:`FrameTransfer`
+    Integrates for one field time (20 ms).
+:class:`Shutter`
+    An electronic shutter: the window is ``length_ns`` long.
+:class:`Strobe`
+    Stroboscopic light of ``rate_hz`` with flashes of ``flash_ns``; the image
+    is made by the flashes that start inside the sensor's window.  The paper's
+    limit (Discussion): a sensor integrating for ``window_ns`` allows at most
+    ``1e9 / window_ns`` flashes a second if each field is to show one image,
+    so 25 Hz for an interline sensor and 50 Hz for a frame-transfer one.
+
+Motion blur is the integral over the exposure, not a filter: for every pixel
+centre the camera computes the fraction of the exposure during which the
+pixel lies inside each (elliptic) object.  An object's path over an
+exposure interval is approximated by ``segments`` straight pieces between
+instants at which the scene is sampled; over each piece the time the pixel
+spends inside the moving ellipse is the interval between the two roots of a
+quadratic, found in closed form.  Shape, brightness and visibility are taken
+as constant over a piece (their mean, and visible only if visible at both
+ends).
+
+The analogue level of a pixel is ``background + sum(coverage * brightness)``
+over the objects, saturating at 1.0 in the digitiser.  Reflective markers lit
+from the camera's direction are far brighter than the threshold needs, so a
+scene may give a brightness above 1 (the built-in scene uses 3.0): a blurred
+streak then still crosses the threshold where each pixel is covered for
+about a third of the exposure.  This is a modelling choice; the paper gives
+no levels.
+
+Only patches around the objects are computed (the background is one
+constant), unless additive noise is asked for: then the whole field is
+computed, which is much slower.
+
+Coordinates are (row, col): frame lines and pixels for the scene, field lines
+and pixels for what the camera delivers.
+
+References
+----------
+Keemink, Hoek van Dijke and Snijders (1991), Med. & Biol. Eng. & Comput. 29,
+70-74, sections 2 and 5 (Discussion).
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+from dataclasses import dataclass, field
+from typing import Any, Union
+
+import numpy as np
+
+from .scene.base import Blobs, Scene
+from .video import (FIELD_COLS, FIELD_NS, FIELD_ROWS, FRAME_NS, PIXEL_ASPECT, field_parity,
+                    field_start_ns)
+
+__all__ = ["Interline", "FrameTransfer", "Shutter", "Strobe", "Exposure", "Camera",
+           "AnalogField", "max_strobe_hz"]
+
+
+# -- exposure models ---------------------------------------------------------------
+
+@dataclass(frozen=True)
+class Interline:
+    """Interline-transfer sensor: integrates during a whole frame time (40 ms).
+
+    This is the paper's camera (Sony AVC-D5CE).
+    """
+
+    @property
+    def window_ns(self) -> int:
+        """Length of the exposure window (ns)."""
+        return FRAME_NS
+
+    def intervals(self, k: int) -> tuple[list[tuple[int, int]], int]:
+        """Exposure intervals ``[(start_ns, end_ns)]`` of field ``k`` and the unit (ns)
+        that one full coverage corresponds to."""
+        end = field_start_ns(k)
+        return [(end - self.window_ns, end)], self.window_ns
+
+    def params(self) -> dict[str, Any]:
+        """JSON description."""
+        return {"kind": "interline", "window_ms": self.window_ns / 1e6}
+
+
+@dataclass(frozen=True)
+class FrameTransfer(Interline):
+    """Frame-transfer sensor: integrates during one field time (20 ms)."""
+
+    @property
+    def window_ns(self) -> int:
+        return FIELD_NS
+
+    def params(self) -> dict[str, Any]:
+        return {"kind": "frame-transfer", "window_ms": self.window_ns / 1e6}
+
+
+@dataclass(frozen=True)
+class Shutter(Interline):
+    """An electronic shutter open for ``length_ns`` before each field's charge transfer.
+
+    Parameters
+    ----------
+    length_ns : int
+        Exposure time, 0 < length_ns <= 40 ms (a frame time).
+    """
+
+    length_ns: int = 2_000_000
+
+    def __post_init__(self) -> None:
+        if (not isinstance(self.length_ns, int) or isinstance(self.length_ns, bool)
+                or not 0 < self.length_ns <= FRAME_NS):
+            raise ValueError(f"length_ns must be a whole number of ns in 1..{FRAME_NS}, "
+                             f"got {self.length_ns!r}")
+
+    @property
+    def window_ns(self) -> int:
+        return self.length_ns
+
+    def params(self) -> dict[str, Any]:
+        return {"kind": "shutter", "window_ms": self.length_ns / 1e6}
+
+
+def max_strobe_hz(sensor: Interline) -> float:
+    """Highest strobe rate at which every field shows one image: ``1e9 / window_ns``.
+
+    25 Hz for :class:`Interline` (40 ms), 50 Hz for :class:`FrameTransfer`.
+    """
+    return 1e9 / sensor.window_ns
+
+
+@dataclass(frozen=True)
+class Strobe:
+    """Stroboscopic exposure: flashes at ``phase_ns + n / rate_hz`` lasting ``flash_ns``.
+
+    A flash belongs to field ``k`` when it starts inside the sensor's window
+    of field ``k``; its whole duration is counted.  One full coverage is one
+    flash, so with several flashes in a window (``allow_multiple=True``) each
+    image is as bright as a single one and overlapping images add up.
+
+    Parameters
+    ----------
+    rate_hz : float
+        Flashes per second, > 0 and at most :func:`max_strobe_hz` of the
+        sensor unless ``allow_multiple``.
+    flash_ns : int
+        Flash length (ns), > 0 and shorter than the flash period and the window.
+    sensor : Interline or FrameTransfer
+        The sensor that integrates the flashes (default the paper's interline).
+    allow_multiple : bool
+        Accept a rate above the limit: each field then shows a multiple image.
+    phase_ns : int
+        Time of one flash (ns); the others follow every ``1e9 / rate_hz`` ns.
+
+    Raises
+    ------
+    ValueError
+        Naming ``rate_hz`` when it is faster than the sensor allows.
+    """
+
+    rate_hz: float
+    flash_ns: int = 50_000
+    sensor: Interline = field(default_factory=Interline)
+    allow_multiple: bool = False
+    phase_ns: int = 0
+
+    def __post_init__(self) -> None:
+        if (isinstance(self.rate_hz, bool) or not isinstance(self.rate_hz, (int, float))
+                or not math.isfinite(self.rate_hz) or self.rate_hz <= 0):
+            raise ValueError(f"rate_hz must be a finite number > 0, got {self.rate_hz!r}")
+        if not isinstance(self.sensor, Interline) or isinstance(self.sensor, Shutter):
+            raise TypeError(f"sensor must be Interline() or FrameTransfer(), got {self.sensor!r}")
+        if not isinstance(self.flash_ns, int) or isinstance(self.flash_ns, bool) or self.flash_ns <= 0:
+            raise ValueError(f"flash_ns must be a whole number of ns > 0, got {self.flash_ns!r}")
+        if not isinstance(self.phase_ns, int) or isinstance(self.phase_ns, bool):
+            raise ValueError(f"phase_ns must be a whole number of ns, got {self.phase_ns!r}")
+        limit = max_strobe_hz(self.sensor)
+        if self.rate_hz * self.sensor.window_ns > 1e9 and not self.allow_multiple:
+            raise ValueError(
+                f"rate_hz={self.rate_hz!r} is faster than the {limit:g} Hz a sensor integrating "
+                f"{self.sensor.window_ns / 1e6:g} ms allows (each field would show several "
+                f"flashes); use a frame-transfer sensor or allow_multiple=True")
+        if self.flash_ns >= self.period_ns or self.flash_ns > self.sensor.window_ns:
+            raise ValueError(f"flash_ns={self.flash_ns!r} must be shorter than the flash period "
+                             f"({self.period_ns} ns) and the window")
+
+    @property
+    def period_ns(self) -> int:
+        """Time between flashes (ns), rounded to whole ns."""
+        return round(1e9 / self.rate_hz)
+
+    @property
+    def window_ns(self) -> int:
+        """The sensor's window (ns)."""
+        return self.sensor.window_ns
+
+    @property
+    def max_strobe_hz(self) -> float:
+        """The sensor's limit, see :func:`max_strobe_hz`."""
+        return max_strobe_hz(self.sensor)
+
+    def intervals(self, k: int) -> tuple[list[tuple[int, int]], int]:
+        """The flashes of field ``k`` as ``[(start_ns, end_ns)]``, and the unit (one flash)."""
+        end = field_start_ns(k)
+        start = end - self.sensor.window_ns
+        p = self.period_ns
+        n0 = -((self.phase_ns - start) // p)  # first n with phase + n*p >= start
+        out = []
+        n = n0
+        while self.phase_ns + n * p < end:
+            f = self.phase_ns + n * p
+            out.append((f, f + self.flash_ns))
+            n += 1
+        return out, self.flash_ns
+
+    def params(self) -> dict[str, Any]:
+        return {"kind": "strobe", "rate_hz": self.rate_hz, "flash_ms": self.flash_ns / 1e6,
+                "sensor": self.sensor.params(), "allow_multiple": self.allow_multiple,
+                "phase_ms": self.phase_ns / 1e6}
+
+
+Exposure = Union[Interline, FrameTransfer, Shutter, Strobe]
+"""Any exposure model: something with ``intervals(k)``, ``window_ns`` and ``params()``."""
+
+
+# -- the analogue picture ------------------------------------------------------------
+
+@dataclass(frozen=True, eq=False)
+class AnalogField:
+    """The analogue video of one field, as the camera delivers it.
+
+    Attributes
+    ----------
+    field : int
+        Field index ``k``.
+    parity : int
+        ``k & 1``.
+    background : float
+        Level of every pixel not in a patch (when ``full`` is None).
+    patches : tuple of (int, int, ndarray)
+        ``(row0, col0, level)``: disjoint rectangles of the field, ``level`` of
+        shape (h, w) with the analogue level (not clipped), top-left corner at
+        field row ``row0`` and pixel ``col0``.
+    full : ndarray of float, shape (FIELD_ROWS, FIELD_COLS), or None
+        The whole field's level (only when the camera adds noise); then
+        ``patches`` is empty.
+    truth : dict
+        Marker name -> [row, col] in field coordinates, the time-averaged
+        centre over the exposure, or None when not visible.
+    stack : tuple or None
+        An optimisation for the digitiser: ``(levels, places, others)`` where
+        ``levels`` (n, H, W) holds most patches in one array, ``places`` lists
+        ``(j, row0, col0, h, w)`` (patch ``levels[j, :h, :w]`` goes at (row0,
+        col0)) and ``others`` holds the remaining patches ``(row0, col0,
+        level)``.  Together they are exactly ``patches``.
+    """
+
+    field: int
+    parity: int
+    background: float
+    patches: tuple
+    full: np.ndarray | None
+    truth: dict
+    stack: tuple | None = None
+
+    def levels(self) -> np.ndarray:
+        """The whole field's level, shape (FIELD_ROWS, FIELD_COLS) (slow; for plots and tests)."""
+        if self.full is not None:
+            return self.full.copy()
+        out = np.full((FIELD_ROWS, FIELD_COLS), self.background)
+        for r0, c0, lev in self.patches:
+            out[r0:r0 + lev.shape[0], c0:c0 + lev.shape[1]] = lev
+        return out
+
+
+# -- the camera -------------------------------------------------------------------------
+
+_EPS_D2 = 1e-18
+"""Squared displacement (transformed units) below which a piece counts as standing still."""
+
+
+@dataclass(frozen=True)
+class Camera:
+    """A CCD camera with an exposure model, sync jitter and noise.
+
+    Parameters
+    ----------
+    exposure : Interline, FrameTransfer, Shutter or Strobe
+        How light is integrated (default the paper's interline sensor, 40 ms).
+    jitter_px : float
+        Standard deviation (pixels) of a per-line horizontal offset caused by
+        imperfect synchronisation of camera and digitiser (default 0; the
+        paper estimates an error of about one pixel).
+    noise : float
+        Standard deviation of additive noise on the analogue level (default
+        0).  With noise the whole field is computed, which is much slower.
+    segments : int
+        Straight pieces that approximate a path over one continuous exposure
+        (>= 1, default 2); a strobe flash is always one piece.  A path with
+        acceleration ``a`` (lines/s^2) over a window ``T`` departs from its
+        pieces by about ``a T^2 / (8 segments^2)``: for the built-in scene
+        (a <= ~2500 lines/s^2, T = 40 ms) up to 0.13 frame lines with two
+        pieces.  Rendering time grows with ``segments``.
+
+    Notes
+    -----
+    The random offsets and noise of field ``k`` are drawn from
+    ``np.random.default_rng([seed, k])``, so any field can be made again on
+    its own.  Before t = 0 the scene is taken as standing still (its state at
+    0), since the exposure of the first fields starts before the run does.
+    An object's shape (diameter, tilt) and brightness are those of the
+    middle sample of the exposure; its position follows the pieces.  The
+    per-pixel arithmetic is done in float32 (coverage to about 1e-6).
+    """
+
+    exposure: Exposure = field(default_factory=Interline)
+    jitter_px: float = 0.0
+    noise: float = 0.0
+    segments: int = 2
+
+    def __post_init__(self) -> None:
+        if not hasattr(self.exposure, "intervals"):
+            raise TypeError(f"exposure must be Interline(), FrameTransfer(), Shutter(...) or "
+                            f"Strobe(...), got {self.exposure!r}")
+        for name in ("jitter_px", "noise"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v < 0:
+                raise ValueError(f"{name} must be a finite number >= 0, got {v!r}")
+        if not isinstance(self.segments, int) or isinstance(self.segments, bool) or self.segments < 1:
+            raise ValueError(f"segments must be a whole number >= 1, got {self.segments!r}")
+
+    def params(self) -> dict[str, Any]:
+        """JSON description."""
+        return {"exposure": self.exposure.params(), "jitter_px": self.jitter_px,
+                "noise": self.noise, "segments": self.segments}
+
+    # -- sampling -----------------------------------------------------------------
+    def pieces(self, k: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Sample instants of field ``k``'s exposure and the finest straight pieces.
+
+        Returns
+        -------
+        t_ns : ndarray of int64, shape (m,)
+            Instants at which the scene is sampled (clipped at 0).
+        i0, i1 : ndarray of intp, shape (s,)
+            Piece ``j`` runs from instant ``i0[j]`` to ``i1[j]``.
+        weight : ndarray of float, shape (s,)
+            Duration of each piece in units of full coverage (the window, or
+            one flash).
+        """
+        intervals, unit = self.exposure.intervals(k)
+        if not isinstance(self.exposure, Strobe):
+            (a, b), = intervals
+            off, i0, i1, w = _continuous_pattern(b - a, self.segments, unit)
+            t = off + a
+            if a < 0:
+                t = np.maximum(t, 0)
+            return t, i0, i1, w
+        ts: list[int] = []
+        for a, b in intervals:
+            ts.extend((a, b))
+        t = np.maximum(np.asarray(ts, dtype=np.int64), 0)
+        i0 = np.arange(0, len(ts), 2, dtype=np.intp)
+        w = np.asarray([(b - a) / unit for a, b in intervals], dtype=np.float64)
+        return t, i0, i0 + 1, w
+
+    def truth(self, scene: Scene, k: int) -> dict[str, list[float] | None]:
+        """Each marker's time-averaged centre over field ``k``'s exposure.
+
+        Returns ``{name: [row, col] or None}`` in field coordinates
+        (``(frame_row - parity) / 2``, col); None where the marker is not
+        visible during the exposure (flash instants for a strobe).
+        """
+        t, i0, i1, w = self.pieces(k)
+        return _truth(scene.markers(t), i0, i1, w, field_parity(k))
+
+    def render(self, scene: Scene, k: int, seed: int = 0) -> AnalogField:
+        """The analogue video of field ``k`` of ``scene``.
+
+        Parameters
+        ----------
+        scene : Scene
+            What is filmed.
+        k : int
+            Field index (>= 0); parity ``k & 1``.
+        seed : int
+            Seed of the field's jitter and noise (with ``k``).
+
+        Returns
+        -------
+        AnalogField
+        """
+        if isinstance(k, bool) or not isinstance(k, (int, np.integer)) or k < 0:
+            raise ValueError(f"k must be a field index >= 0, got {k!r}")
+        k = int(k)
+        p = k & 1
+        t, i0, i1, w = self.pieces(k)
+        mk = scene.markers(t)
+        ex = scene.extras(t)
+        truth = _truth(mk, i0, i1, w, p)
+        bg = float(scene.background)
+        jitter = None
+        full = None
+        if self.jitter_px > 0 or self.noise > 0:
+            rng = np.random.default_rng([int(seed), k])
+            if self.jitter_px > 0:
+                jitter = rng.normal(0.0, self.jitter_px, FIELD_ROWS)
+            if self.noise > 0:
+                full = bg + rng.normal(0.0, self.noise, (FIELD_ROWS, FIELD_COLS))
+        objs = _concat(mk, ex) if ex.shape[1] else mk
+        if not objs.shape[1] or not len(i0):
+            return AnalogField(k, p, bg, (), full, truth)
+        patches, stack = _render(objs, i0, i1, w, p, jitter, bg)
+        if full is not None:
+            for r0, c0, lev in patches:
+                h, wd = lev.shape
+                full[r0:r0 + h, c0:c0 + wd] += lev - bg
+            return AnalogField(k, p, bg, (), full, truth)
+        return AnalogField(k, p, bg, tuple(patches), None, truth, stack)
+
+
+@functools.lru_cache(maxsize=64)
+def _continuous_pattern(length_ns: int, segments: int, unit_ns: int):
+    off = np.asarray([length_ns * j // segments for j in range(segments + 1)], dtype=np.int64)
+    i0 = np.arange(segments, dtype=np.intp)
+    w = np.diff(off) / unit_ns
+    for x in (off, i0, w):
+        x.setflags(write=False)
+    i1 = i0 + 1
+    i1.setflags(write=False)
+    return off, i0, i1, w
+
+
+def _concat(a: Blobs, b: Blobs) -> Blobs:
+    return Blobs(*(np.concatenate([getattr(a, f), getattr(b, f)], axis=1)
+                   for f in ("row", "col", "diameter", "tilt_deg", "tilt_axis_deg",
+                             "brightness", "visible")),
+                 names=tuple(a.names) + tuple(b.names))
+
+
+def _truth(mk: Blobs, i0, i1, w, parity: int) -> dict[str, list[float] | None]:
+    """Time-averaged centres (field coordinates) of the markers over the pieces."""
+    names = tuple(mk.names)
+    if not names or len(i0) == 0:
+        return {name: None for name in names}
+    vis = mk.visible
+    if vis.all():
+        # a piece's mean position is the mean of its ends (linear motion)
+        tot = float(w.sum())
+        row = (w @ (mk.row[i0] + mk.row[i1])) * (0.5 / tot)
+        col = (w @ (mk.col[i0] + mk.col[i1])) * (0.5 / tot)
+        return {name: [round((r - parity) * 0.5, 4), round(c, 4)]
+                for name, r, c in zip(names, row.tolist(), col.tolist())}
+    vis = np.asarray(vis, bool)
+    ww = w[:, None] * (vis[i0] & vis[i1])
+    tot = ww.sum(axis=0)
+    safe = np.where(tot > 0, tot, 1.0)
+    row = (((mk.row[i0] + mk.row[i1]) * 0.5) * ww).sum(axis=0) / safe
+    col = (((mk.col[i0] + mk.col[i1]) * 0.5) * ww).sum(axis=0) / safe
+    return {name: ([round((r - parity) * 0.5, 4), round(c, 4)] if tt > 0 else None)
+            for name, r, c, tt in zip(names, row.tolist(), col.tolist(), tot.tolist())}
+
+
+def _render(b: Blobs, i0, i1, w, parity: int, jitter, background: float) -> tuple[list, tuple | None]:
+    """Disjoint patches ``(row0, col0, level)`` of the objects in ``b`` over the pieces.
+
+    Each object's ellipse is mapped to the unit circle (``q' = L q`` with
+    ``A = L^T L`` its quadratic form in (row, col) pixels).  Over a piece the
+    pixel, seen from the circle, moves on a straight line; it is inside for
+    the fraction ``s`` of the piece with ``along/|d| - sqrt(1 - perp^2)/|d|
+    <= s <= along/|d| + sqrt(1 - perp^2)/|d|`` (``along`` and ``perp`` its
+    coordinates along and across the displacement ``d``), clipped to [0, 1].
+    Shape and brightness are those of the middle sample instant.
+    """
+    row, col = b.row, b.col
+    vis = b.visible
+    allvis = bool(vis.all())
+    mid = row.shape[0] // 2
+    if allvis:
+        sv = None
+        sel = None
+    else:
+        vis = np.asarray(vis, bool)
+        sv = (vis[i0] & vis[i1]).T                                       # (n, s)
+        keep = sv.any(axis=1)
+        if not keep.any():
+            return [], None
+        sel = None if keep.all() else np.flatnonzero(keep)
+        if sel is not None:
+            row, col, vis, sv = row[:, sel], col[:, sel], vis[:, sel], sv[sel]
+    diam = b.diameter[mid]
+    bright = b.brightness[mid]
+    tilt = b.tilt_deg[mid]
+    if sel is not None:
+        diam, bright, tilt = diam[sel], bright[sel], tilt[sel]
+    R = diam * 0.5                                                       # (n,) frame lines
+    tilted = bool(tilt.any())
+    if tilted:
+        axis = b.tilt_axis_deg[mid]
+        if sel is not None:
+            axis = axis[sel]
+        tl = np.radians(tilt)
+        ax = np.radians(axis)
+        sa, ca = np.sin(ax), np.cos(ax)
+        c2 = np.maximum(np.cos(tl), 1e-6) ** 2
+        r2 = R * R
+        # the ellipse's "radius matrix" M in (row, col) pixels; A = M^-1
+        m_rr = r2 * (sa * sa + c2 * ca * ca)
+        m_rc = r2 * sa * ca * (c2 - 1.0) * PIXEL_ASPECT
+        m_cc = r2 * (ca * ca + c2 * sa * sa) * (PIXEL_ASPECT * PIXEL_ASPECT)
+        det = m_rr * m_cc - m_rc * m_rc
+        a_rr, a_rc, a_cc = m_cc / det, -m_rc / det, m_rr / det
+        l11 = np.sqrt(a_cc)
+        l10 = a_rc / l11
+        l00 = np.sqrt(np.maximum(a_rr - l10 * l10, 0.0))
+        ext_r, ext_c = np.sqrt(m_rr).tolist(), np.sqrt(m_cc).tolist()
+    else:
+        l00 = 1.0 / R
+        l11 = l00 * (1.0 / PIXEL_ASPECT)
+        l10 = None
+        ext_r = R.tolist()
+        ext_c = (R * PIXEL_ASPECT).tolist()
+    # bounding box of the sampled centres, grown by the ellipse's extent (Python: n is small)
+    if allvis:
+        rmin, rmax = row.min(axis=0).tolist(), row.max(axis=0).tolist()
+        cmin, cmax = col.min(axis=0).tolist(), col.max(axis=0).tolist()
+    else:
+        rmin = np.where(vis, row, np.inf).min(axis=0).tolist()
+        rmax = np.where(vis, row, -np.inf).max(axis=0).tolist()
+        cmin = np.where(vis, col, np.inf).min(axis=0).tolist()
+        cmax = np.where(vis, col, -np.inf).max(axis=0).tolist()
+    jmax = float(np.abs(jitter).max()) if jitter is not None else 0.0
+    n = len(rmin)
+    fr0, fr1, fc0, fc1 = [], [], [], []
+    ceil, floor = math.ceil, math.floor
+    for j in range(n):
+        er, ec = ext_r[j], ext_c[j] + jmax
+        fr0.append(min(max(ceil((rmin[j] - er - parity) * 0.5), 0), FIELD_ROWS))
+        fr1.append(min(max(floor((rmax[j] + er - parity) * 0.5) + 1, 0), FIELD_ROWS))
+        fc0.append(min(max(ceil(cmin[j] - ec), 0), FIELD_COLS))
+        fc1.append(min(max(floor(cmax[j] + ec) + 1, 0), FIELD_COLS))
+    H = max(a1 - a0 for a0, a1 in zip(fr0, fr1))
+    W = max(b1 - b0 for b0, b1 in zip(fc0, fc1))
+    if H <= 0 or W <= 0:
+        return [], None
+    fr0a = np.array(fr0)
+    fc0a = np.array(fc0, dtype=np.float64)
+    ys = 2.0 * (fr0a[:, None] + np.arange(H)) + parity                 # (n, H) frame rows
+    xs = fc0a[:, None] + np.arange(W, dtype=np.float64)                # (n, W) pixels
+    u = (l00[:, None] * ys)[:, None, :, None]                          # (n, 1, H, 1)
+    if jitter is not None:
+        rows_idx = np.minimum(fr0a[:, None] + np.arange(H), FIELD_ROWS - 1)
+        # a line shifted right by j shows at pixel c what lies at c - j
+        xj = xs[:, None, :] - jitter[rows_idx][:, :, None]             # (n, H, W)
+        v = l11[:, None, None] * xj
+        if tilted:
+            v = v + (l10[:, None] * ys)[:, :, None]
+        v = v[:, None, :, :]                                           # (n, 1, H, W)
+    elif tilted:
+        v = ((l11[:, None] * xs)[:, None, :] + (l10[:, None] * ys)[:, :, None])[:, None, :, :]
+    else:
+        v = (l11[:, None] * xs)[:, None, None, :]                      # (n, 1, 1, W)
+    r0 = row[i0]                                                       # (s, n)
+    c0 = col[i0]
+    dr = row[i1] - r0
+    dc = col[i1] - c0
+    u0 = l00 * r0
+    du = l00 * dr
+    v0 = l11 * c0
+    dv = l11 * dc
+    if tilted:
+        v0 = v0 + l10 * r0
+        dv = dv + l10 * dr
+    dd = du * du + dv * dv
+    still = dd < _EPS_D2
+    if still.any():
+        du = np.where(still, 1e-9, du)
+        dv = np.where(still, 0.0, dv)
+        dd = np.where(still, 1e-18, dd)
+    inv = 1.0 / dd
+    f4 = np.float32
+    eu = (du * inv).T.astype(f4)[:, :, None, None]                     # (n, s, 1, 1)
+    ev = (dv * inv).T.astype(f4)[:, :, None, None]
+    U = (u - u0.T[:, :, None, None]).astype(f4)                        # (n, s, H, 1)
+    V = (v - v0.T[:, :, None, None]).astype(f4)                        # (n, s, 1|H, W)
+    perp = np.subtract(U * ev, V * eu)                                 # perp / |d|
+    along = np.add(U * eu, V * ev)                                     # along / |d|
+    np.square(perp, out=perp)
+    h = np.subtract(inv.T.astype(f4)[:, :, None, None], perp, out=perp)
+    np.maximum(h, 0.0, out=h)
+    np.sqrt(h, out=h)                                                  # sqrt(1 - perp^2) / |d|
+    hi = np.add(along, h)
+    lo = np.subtract(along, h, out=along)
+    np.minimum(hi, 1.0, out=hi)
+    np.maximum(lo, 0.0, out=lo)
+    hi -= lo
+    np.maximum(hi, 0.0, out=hi)                                        # covered fraction of the piece
+    wts = w[:, None] * bright                                          # (s, n)
+    if sv is not None:
+        wts = wts * sv.T
+    s = len(i0)
+    cov = np.matmul(wts.T.astype(f4)[:, None, :], hi.reshape(n, s, -1)).reshape(n, H, W)
+    # cut each object's patch to its box and merge boxes that overlap
+    boxes = [[fr0[j], fc0[j], fr1[j], fc1[j], [j]] for j in range(n)
+             if fr1[j] > fr0[j] and fc1[j] > fc0[j]]
+    boxes = _merge(boxes)
+    out = []
+    places = []
+    merged = []
+    for a0, b0, a1, b1, members in boxes:
+        if len(members) == 1:
+            j = members[0]
+            lev = cov[j, :a1 - a0, :b1 - b0]
+            places.append((j, a0, b0, a1 - a0, b1 - b0))
+        else:
+            lev = np.zeros((a1 - a0, b1 - b0), np.float32)
+            for j in members:
+                h_, w_ = fr1[j] - fr0[j], fc1[j] - fc0[j]
+                lev[fr0[j] - a0:fr0[j] - a0 + h_, fc0[j] - b0:fc0[j] - b0 + w_] += cov[j, :h_, :w_]
+            lev += background
+            merged.append((a0, b0, lev))
+        out.append((a0, b0, lev))
+    cov += background
+    return out, (cov, tuple(places), tuple(merged))
+
+
+def _merge(boxes: list) -> list:
+    """Merge overlapping boxes ``[r0, c0, r1, c1, members]`` until all are disjoint."""
+    i = 0
+    while i < len(boxes):
+        a = boxes[i]
+        merged = False
+        for j in range(i + 1, len(boxes)):
+            b = boxes[j]
+            if a[0] < b[2] and b[0] < a[2] and a[1] < b[3] and b[1] < a[3]:
+                boxes[i] = [min(a[0], b[0]), min(a[1], b[1]), max(a[2], b[2]), max(a[3], b[3]),
+                            a[4] + b[4]]
+                del boxes[j]
+                merged = True
+                break
+        if merged:
+            i = 0
+        else:
+            i += 1
+    return boxes

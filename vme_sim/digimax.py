@@ -1,0 +1,188 @@
+"""The Datacube Digimax-7: an 8-bit digitiser followed by a programmable lookup table.
+
+The analogue level 0..1 of a pixel is converted to 0..255 (clipped, rounded
+half up) and the 256-entry lookup table (LUT) maps that grey level to the
+value stored.  The paper programs the LUT as a luminance threshold: the
+markers become white (255), everything else black (0).  Any other table of
+256 whole numbers 0..255 may be loaded.
+
+Because the background of a field is one constant (see
+:mod:`vme_sim.camera`), the LUT is applied to the objects' patches only and
+the rest of the field gets the background's one output value.
+
+References
+----------
+Keemink, Hoek van Dijke and Snijders (1991), section 2.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .camera import AnalogField
+from .video import FIELD_COLS, FIELD_ROWS
+
+__all__ = ["Digimax", "threshold_lut", "check_lut", "load_lut", "adc", "DEFAULT_THRESHOLD"]
+
+DEFAULT_THRESHOLD: int = 128
+"""Default grey level at and above which a pixel becomes white."""
+
+
+def threshold_lut(threshold: int = DEFAULT_THRESHOLD) -> np.ndarray:
+    """The paper's two-level table: 255 for grey levels >= ``threshold``, else 0.
+
+    Parameters
+    ----------
+    threshold : int
+        0..256 (0: all white, 256: all black).
+
+    Returns
+    -------
+    ndarray of uint8, shape (256,)
+    """
+    if isinstance(threshold, bool) or not isinstance(threshold, (int, np.integer)) \
+            or not 0 <= threshold <= 256:
+        raise ValueError(f"threshold must be a whole grey level in 0..256, got {threshold!r}")
+    lut = np.zeros(256, np.uint8)
+    lut[int(threshold):] = 255
+    return lut
+
+
+def check_lut(lut: Any) -> np.ndarray:
+    """Validate a lookup table and return it as a fresh uint8 array of 256 entries.
+
+    Raises
+    ------
+    ValueError
+        If it does not have exactly 256 entries, is not of an integer dtype
+        (float, bool and object tables are refused) or has values outside 0..255.
+    """
+    arr = np.asarray(lut)
+    if arr.ndim != 1 or arr.shape[0] != 256:
+        raise ValueError(f"lut must have exactly 256 entries (one per grey level), got shape "
+                         f"{arr.shape}" + (f" ({arr.size} entries)" if arr.ndim == 1 else ""))
+    if arr.dtype == np.bool_ or not np.issubdtype(arr.dtype, np.integer):
+        raise ValueError(f"lut must hold whole numbers 0..255, got dtype {arr.dtype}")
+    lo, hi = int(arr.min()), int(arr.max())
+    if lo < 0 or hi > 255:
+        raise ValueError(f"lut values must lie in 0..255, got values from {lo} to {hi}")
+    return arr.astype(np.uint8)
+
+
+def load_lut(path: str | os.PathLike) -> np.ndarray:
+    """Read a LUT file: 256 whole numbers 0..255 (one a line or whitespace-separated), or .npy.
+
+    Raises
+    ------
+    ValueError
+        Naming the file, when it is missing, unreadable or not a valid table.
+    """
+    p = Path(path)
+    try:
+        if p.suffix.lower() == ".npy":
+            arr = np.load(p, allow_pickle=False)
+        else:
+            text = p.read_text(encoding="utf-8")
+            words = text.split()
+            vals = []
+            for i, w in enumerate(words):
+                try:
+                    vals.append(int(w))
+                except ValueError:
+                    raise ValueError(f"entry {i + 1} ({w!r}) is not a whole number") from None
+            arr = np.asarray(vals, dtype=np.int64)
+        return check_lut(arr)
+    except FileNotFoundError:
+        raise ValueError(f"{p}: no such LUT file") from None
+    except IsADirectoryError:
+        raise ValueError(f"{p}: is a folder, not a LUT file") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ValueError(f"{p}: cannot read LUT file ({exc})") from None
+    except ValueError as exc:
+        raise ValueError(f"{p}: {exc}") from None
+
+
+def adc(level: np.ndarray | float) -> np.ndarray:
+    """8-bit conversion of analogue levels: ``clip(floor(level * 255 + 0.5), 0, 255)`` as uint8."""
+    x = np.asarray(level, dtype=np.float64) * 255.0 + 0.5
+    if x.ndim == 0:
+        return np.uint8(min(max(float(x), 0.0), 255.0))
+    np.minimum(x, 255.0, out=x)
+    np.maximum(x, 0.0, out=x)
+    return x.astype(np.uint8)
+
+
+class Digimax:
+    """The digitiser: ADC and lookup table.
+
+    Parameters
+    ----------
+    lut : array-like of 256 ints 0..255, optional
+        The table; if omitted, :func:`threshold_lut` of ``threshold``.
+    threshold : int
+        Threshold of the default table (only when ``lut`` is not given).
+
+    Examples
+    --------
+    >>> d = Digimax(threshold=100)
+    >>> int(d.lut[99]), int(d.lut[100])
+    (0, 255)
+    """
+
+    def __init__(self, lut: Any = None, threshold: int = DEFAULT_THRESHOLD) -> None:
+        if lut is None:
+            self._lut = threshold_lut(threshold)
+            self._threshold: int | None = int(threshold)
+        else:
+            self._lut = check_lut(lut)
+            self._threshold = None
+        self._lut.setflags(write=False)
+
+    @property
+    def lut(self) -> np.ndarray:
+        """The table (read-only uint8 array of 256)."""
+        return self._lut
+
+    @property
+    def threshold(self) -> int | None:
+        """Threshold of a default table, None for a loaded table."""
+        return self._threshold
+
+    def convert(self, level: np.ndarray | float) -> np.ndarray:
+        """ADC then LUT: analogue levels -> stored values (uint8, same shape)."""
+        return self._lut[adc(level)]
+
+    def digitise(self, analog: AnalogField) -> np.ndarray:
+        """The stored field: uint8 array of shape (FIELD_ROWS, FIELD_COLS)."""
+        if analog.full is not None:
+            return self._lut[adc(analog.full)]
+        out = np.empty((FIELD_ROWS, FIELD_COLS), np.uint8)
+        out.fill(self._lut[adc(analog.background)])
+        lut = self._lut
+        patches = analog.patches
+        if analog.stack is not None:
+            levels, places, patches = analog.stack
+            conv = lut[adc(levels)]
+            for j, r0, c0, h, w in places:
+                out[r0:r0 + h, c0:c0 + w] = conv[j, :h, :w]
+        for r0, c0, lev in patches:
+            h, w = lev.shape
+            out[r0:r0 + h, c0:c0 + w] = lut[adc(lev)]
+        return out
+
+    def params(self) -> dict[str, Any]:
+        """JSON summary of the table: threshold (or None), white entries, a digest."""
+        return {"threshold": self._threshold,
+                "lut": "threshold" if self._threshold is not None else "custom",
+                "lut_nonzero": int(np.count_nonzero(self._lut)),
+                "lut_sha256": hashlib.sha256(self._lut.tobytes()).hexdigest()[:16]}
+
+    def __repr__(self) -> str:
+        if self._threshold is not None:
+            return f"Digimax(threshold={self._threshold})"
+        return f"Digimax(lut=<custom, {np.count_nonzero(self._lut)} non-zero>)"

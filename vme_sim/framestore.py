@@ -1,0 +1,278 @@
+"""The Datacube Framestore-7: two independent video memories, written in video time.
+
+Each memory holds ``MEMORY_LINES x FIELD_COLS`` (512 x 384) uint8 pixels, a
+frame's worth.  Field ``k`` goes into memory ``k % 2``, into the frame lines of
+its own parity (line ``2*i + p`` for field row ``i``), and it is written line
+by line as the video arrives: field row ``i`` of field ``k`` is in memory from
+:func:`vme_sim.video.row_written_ns` ``(k, i)`` on.  A read at virtual time
+``t`` returns what the memory holds at ``t``.  Because fields of one parity
+always go to the same memory, the lines of the other parity stay black.
+
+The 20 ms race
+--------------
+Field ``k`` is analysed while field ``k + 1`` is written into the other
+memory.  An analysis that runs past ``field_start_ns(k + 2)`` reads a memory
+that field ``k + 2`` is overwriting: rows already written show the newer
+field, the others still the older one (*tearing*).  Every memory keeps a few
+*versions* (a field's pixels and the time its first row was written) so a
+read is a comparison of times, not a copy.  Reads report how many points saw
+a field newer than the one the reader expected (``torn`` reads).
+
+Writing can be driven by a *source*: a callable ``source(k)`` that returns
+field ``k``'s pixels.  Before every read the framestore then writes, in
+order, every field that has started by the time of the read, so that a late
+reader sees exactly what the hardware would show.  Fields whose pixels are
+all overwritten before the read are not even rendered.
+
+Reads outside the memory raise :class:`vme_sim.errors.BusError` naming the
+address.
+
+References
+----------
+Keemink, Hoek van Dijke and Snijders (1991), sections 2 and 5.
+"""
+
+from __future__ import annotations
+
+from typing import Callable
+
+import numpy as np
+
+from .errors import BusError
+from .video import (FIELD_COLS, FIELD_ROWS, LINE_NS, MEMORY_LINES, field_start_ns,
+                    row_written_ns)
+
+__all__ = ["Framestore", "MEMORIES"]
+
+MEMORIES: int = 2
+"""Independent memories of the Framestore-7 used for the ping-pong."""
+
+_HISTORY = 3
+"""Versions kept per memory at least; older ones are dropped once no read can see them."""
+
+_BLANK = np.zeros((FIELD_ROWS, FIELD_COLS), np.uint8)
+_BLANK.setflags(write=False)
+
+
+class _Version:
+    """One field's pixels in one memory."""
+
+    __slots__ = ("field", "parity", "data", "row0_ns", "done_ns")
+
+    def __init__(self, k: int, data: np.ndarray) -> None:
+        self.field = k
+        self.parity = k & 1
+        self.data = data
+        self.row0_ns = row_written_ns(k, 0)
+        self.done_ns = row_written_ns(k, FIELD_ROWS - 1)
+
+
+class Framestore:
+    """Two video memories written field by field in video time.
+
+    Parameters
+    ----------
+    source : callable, optional
+        ``source(k) -> ndarray (FIELD_ROWS, FIELD_COLS) uint8``: the pixels of
+        field ``k``.  With a source, fields are written on demand, in order,
+        up to the time of each read (see :meth:`ensure`).
+
+    Attributes
+    ----------
+    torn_reads : int
+        Points read, over the framestore's life, that showed a newer field
+        than the reader expected.
+    rendered : int
+        Fields written; ``skipped_unseen`` fields were overwritten before any
+        read could see them and were never asked from the source.
+    """
+
+    def __init__(self, source: Callable[[int], np.ndarray] | None = None) -> None:
+        if source is not None and not callable(source):
+            raise TypeError(f"source must be callable (k -> field), got {source!r}")
+        self._source = source
+        self._mem: list[list[_Version]] = [[] for _ in range(MEMORIES)]
+        self._horizon = [0] * MEMORIES
+        self._floor = 0
+        self._next = 0
+        self.torn_reads = 0
+        self.rendered = 0
+        self.skipped_unseen = 0
+
+    # -- writing ---------------------------------------------------------------------
+    @property
+    def next_field(self) -> int:
+        """Index of the next field to be written."""
+        return self._next
+
+    def write(self, k: int, field: np.ndarray) -> None:
+        """Write field ``k`` into memory ``k % 2``; it appears line by line in video time.
+
+        Fields must be written in increasing order.  The array is kept, not
+        copied: do not change it afterwards.
+
+        Parameters
+        ----------
+        k : int
+            Field index, >= the next field expected.
+        field : ndarray of uint8, shape (FIELD_ROWS, FIELD_COLS)
+        """
+        if isinstance(k, bool) or not isinstance(k, (int, np.integer)) or k < self._next:
+            raise ValueError(f"k must be a field index >= {self._next} (fields are written in "
+                             f"order), got {k!r}")
+        if not isinstance(field, np.ndarray) or field.shape != (FIELD_ROWS, FIELD_COLS) \
+                or field.dtype != np.uint8:
+            raise ValueError(f"field must be a uint8 array of shape {(FIELD_ROWS, FIELD_COLS)}, got "
+                             f"{getattr(field, 'dtype', type(field).__name__)} "
+                             f"{getattr(field, 'shape', '')}")
+        k = int(k)
+        mem = self._mem[k & 1]
+        mem.append(_Version(k, field))
+        # drop versions that no read from the floor on can see (the next one is complete)
+        while len(mem) > _HISTORY and mem[1].done_ns <= self._floor:
+            self._horizon[k & 1] = max(self._horizon[k & 1], mem[1].done_ns)
+            del mem[0]
+        self._next = k + 1
+        self.rendered += 1
+
+    def ensure(self, t_hi_ns: int, t_lo_ns: int | None = None) -> None:
+        """Write, from the source, every field that has started by ``t_hi_ns``.
+
+        Fields that field ``k + 2`` overwrites completely by ``t_lo_ns`` (the
+        earliest time that will still be read) are skipped without asking the
+        source.  ``t_lo_ns`` also promises that no later read is older, so
+        versions nobody can see any more are dropped.  Without a source only
+        that promise is recorded.
+        """
+        if t_lo_ns is not None and t_lo_ns > self._floor:
+            self._floor = t_lo_ns
+        src = self._source
+        if src is None:
+            return
+        while field_start_ns(self._next) <= t_hi_ns:
+            k = self._next
+            if (t_lo_ns is not None and field_start_ns(k + 2) <= t_hi_ns
+                    and row_written_ns(k + 2, FIELD_ROWS - 1) <= t_lo_ns):
+                m = k & 1
+                self._horizon[m] = max(self._horizon[m], row_written_ns(k + 2, FIELD_ROWS - 1))
+                self._next = k + 1
+                self.skipped_unseen += 1
+                continue
+            self.write(k, src(k))
+
+    # -- reading -----------------------------------------------------------------------
+    def _check_time(self, memory: int, t_lo: int) -> None:
+        if t_lo < self._horizon[memory]:
+            raise ValueError(f"read of memory {memory} at t={t_lo} ns is older than the history "
+                             f"kept (from {self._horizon[memory]} ns); reads must follow time")
+
+    def stable(self, memory: int, parity: int, t_lo_ns: int, t_hi_ns: int
+               ) -> tuple[np.ndarray, int] | None:
+        """The lines of ``parity`` of ``memory`` if they do not change during [t_lo, t_hi].
+
+        Returns ``(data, field)``: ``data`` (FIELD_ROWS, FIELD_COLS) is what
+        every read of those lines sees at any time in the interval (field
+        row ``i`` is frame line ``2*i + parity``), ``field`` the field it
+        holds (-1 for a blank memory).  Returns None when a field is being
+        written during the interval (the reader must use :meth:`read_rows`).
+        This is the fast path of the host's reads; the arrays are read-only
+        by convention.
+        """
+        self.ensure(t_hi_ns, t_lo_ns)
+        self._check_time(memory, t_lo_ns)
+        newer_start = None
+        for v in reversed(self._mem[memory]):
+            if v.parity != parity:
+                continue
+            if t_lo_ns >= v.done_ns:
+                if newer_start is None or t_hi_ns < newer_start:
+                    return v.data, v.field
+                return None
+            if t_hi_ns < v.row0_ns:
+                newer_start = v.row0_ns
+                continue
+            return None
+        if newer_start is None or t_hi_ns < newer_start:
+            return _BLANK, -1
+        return None
+
+    def read_rows(self, memory: int, parity: int, rows: np.ndarray, cols: np.ndarray,
+                  t0_ns: int, step_ns: int = 0) -> tuple[np.ndarray, np.ndarray | int]:
+        """Read field rows of ``parity`` from ``memory``; point ``i`` at ``t0 + i*step``.
+
+        Parameters
+        ----------
+        memory : int
+            0 or 1.
+        parity : int
+            Field row ``i`` is frame line ``2*i + parity``.
+        rows, cols : ndarray of int, shape (n,)
+            Field rows (0..FIELD_ROWS-1) and pixels (0..FIELD_COLS-1); not
+            checked here (see :meth:`read` for a checked read).
+        t0_ns, step_ns : int
+            Time of the first point and between points.
+
+        Returns
+        -------
+        values : ndarray of uint8, shape (n,)
+        seen : int or ndarray of int, shape (n,)
+            The field each point showed (-1: blank memory); an int when all
+            points showed the same one.
+        """
+        n = len(rows)
+        t_hi = t0_ns + step_ns * max(n - 1, 0)
+        st = self.stable(memory, parity, t0_ns, t_hi)
+        if st is not None:
+            data, k = st
+            return data[rows, cols], k
+        times = t0_ns + step_ns * np.arange(n, dtype=np.int64) if step_ns else None
+        vals = np.zeros(n, np.uint8)
+        seen = np.full(n, -1, np.int64)
+        row_t = rows.astype(np.int64) * LINE_NS
+        for v in self._mem[memory]:
+            if v.parity != parity:
+                continue
+            when = row_t + v.row0_ns
+            m = (when <= times) if times is not None else (when <= t0_ns)
+            if m.any():
+                vals[m] = v.data[rows[m], cols[m]]
+                seen[m] = v.field
+        return vals, seen
+
+    def read(self, memory: int, lines, cols, t_ns) -> np.ndarray:
+        """Checked read of frame ``lines`` and pixels ``cols`` of ``memory`` at ``t_ns``.
+
+        ``t_ns`` is one time or one per point.  Raises :class:`BusError`
+        naming the first address outside the 512 x 384 memory.
+        """
+        if memory not in (0, 1):
+            raise ValueError(f"memory must be 0 or 1, got {memory!r}")
+        lines = np.atleast_1d(np.asarray(lines, dtype=np.int64))
+        cols = np.atleast_1d(np.asarray(cols, dtype=np.int64))
+        lines, cols = np.broadcast_arrays(lines, cols)
+        bad = (lines < 0) | (lines >= MEMORY_LINES) | (cols < 0) | (cols >= FIELD_COLS)
+        if bad.any():
+            i = int(bad.argmax())
+            raise BusError(f"bus error: memory {memory} has no line {int(lines[i])}, pixel "
+                           f"{int(cols[i])} (it holds {MEMORY_LINES} lines x {FIELD_COLS} pixels)")
+        t = np.broadcast_to(np.asarray(t_ns, dtype=np.int64), lines.shape)
+        if t.size:
+            self.ensure(int(t.max()), int(t.min()))
+            self._check_time(memory, int(t.min()))
+        out = np.zeros(lines.shape, np.uint8)
+        rows = lines >> 1
+        par = lines & 1
+        for v in self._mem[memory]:
+            m = (par == v.parity) & (v.row0_ns + rows * LINE_NS <= t)
+            if m.any():
+                out[m] = v.data[rows[m], cols[m]]
+        return out
+
+    def snapshot(self, memory: int, t_ns: int) -> np.ndarray:
+        """The whole memory (MEMORY_LINES, FIELD_COLS) as it is at ``t_ns`` (slow)."""
+        ll, cc = np.meshgrid(np.arange(MEMORY_LINES), np.arange(FIELD_COLS), indexing="ij")
+        return self.read(memory, ll.ravel(), cc.ravel(), t_ns).reshape(MEMORY_LINES, FIELD_COLS)
+
+    def fields_in(self, memory: int) -> list[int]:
+        """Indices of the field versions ``memory`` still keeps, oldest first."""
+        return [v.field for v in self._mem[memory]]

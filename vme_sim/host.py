@@ -1,0 +1,394 @@
+"""The 68000 host: one clock, one cost table, and the port an analysis program reads through.
+
+The analysis program never sees memory or time.  It gets a :class:`HostPort`
+(the same methods as :class:`fir.port.PixelPort`: ``shape``, ``scan``,
+``run``, ``read``, ``charge``) that reads one field of the Framestore-7 at the
+host's virtual time and charges every operation from the cost table by
+advancing the clock:
+
+* ``scan``: ``op`` (default ``probe``) for each point read, up to and
+  including the first white one; point ``i`` is read at ``now + i*cost``;
+* ``run``: ``pixel`` for each pixel read, the terminating black one included;
+* ``read``: ``op`` (default ``pixel``) for each point;
+* ``charge(op, count)``: ``count * cost(op)``.
+
+Field coordinates (row, col) map to memory line ``2*row + parity``.  A read
+outside the memory raises :class:`vme_sim.errors.BusError` after charging
+the points before it.  In overrun mode ``"abandon"`` a charge that would pass
+the field's deadline stops at the deadline and raises
+:class:`vme_sim.errors.FieldDeadline` (a scan reads only the points that
+fit); in modes ``"late"`` and ``"skip"`` the port lets time run past it.
+
+References
+----------
+Keemink, Hoek van Dijke and Snijders (1991), sections 2, 3.9 and 4.
+"""
+
+from __future__ import annotations
+
+from collections import Counter
+
+import numpy as np
+
+from .clock import Clock
+from .costs import OPERATIONS, CostTable
+from .errors import BusError, FieldDeadline
+from .framestore import Framestore
+from .video import FIELD_COLS, FIELD_ROWS, MEMORY_LINES
+
+__all__ = ["Host", "HostPort", "OVERRUN_MODES"]
+
+OVERRUN_MODES: tuple[str, ...] = ("abandon", "late", "skip")
+"""What happens when an analysis needs more than its field time; see :mod:`vme_sim.rig`."""
+
+_H = FIELD_ROWS
+_W = FIELD_COLS
+
+
+class Host:
+    """The 68000 with its clock and cost table, attached to a framestore.
+
+    Parameters
+    ----------
+    framestore : Framestore
+        The memories the host reads.
+    clock : Clock, optional
+        The run's clock (a new one at 0 if omitted; never a global one).
+    costs : CostTable, optional
+        Cost of each operation (default: the paper's table).
+    """
+
+    def __init__(self, framestore: Framestore, clock: Clock | None = None,
+                 costs: CostTable | None = None) -> None:
+        if not isinstance(framestore, Framestore):
+            raise TypeError(f"framestore must be a Framestore, got {framestore!r}")
+        if clock is not None and not isinstance(clock, Clock):
+            raise TypeError(f"clock must be a Clock, got {clock!r}")
+        if costs is not None and not isinstance(costs, CostTable):
+            raise TypeError(f"costs must be a CostTable, got {costs!r}")
+        self._fs = framestore
+        self._clock = clock if clock is not None else Clock()
+        self._costs = costs if costs is not None else CostTable()
+        self._cost_ns = {op: self._costs.ns(op) for op in OPERATIONS}
+
+    @property
+    def clock(self) -> Clock:
+        """The host's clock."""
+        return self._clock
+
+    @property
+    def costs(self) -> CostTable:
+        """The host's cost table."""
+        return self._costs
+
+    @property
+    def framestore(self) -> Framestore:
+        """The memories the host reads."""
+        return self._fs
+
+    def budget_probes(self) -> int:
+        """Probes that fit in one field time (200 with the paper's table)."""
+        return self._costs.budget_probes()
+
+    def centre_cost_probes(self) -> float:
+        """Cost of a centre in probes (5 with the paper's table)."""
+        return self._costs.centre_cost_probes()
+
+    def port(self, memory: int, parity: int, field: int, deadline_ns: int,
+             overrun: str = "abandon", events: list | None = None) -> "HostPort":
+        """A port on field ``field`` held in ``memory`` (lines of ``parity``), due at ``deadline_ns``.
+
+        Parameters
+        ----------
+        memory : int
+            0 or 1.
+        parity : int
+            0 or 1; field row ``r`` is memory line ``2*r + parity``.
+        field : int
+            The field being analysed (reads showing a newer one count as torn).
+        deadline_ns : int
+            End of the analysis time.
+        overrun : {"abandon", "late", "skip"}
+            ``"abandon"``: stop at the deadline with :class:`FieldDeadline`;
+            otherwise let time run on.
+        events : list, optional
+            If given, the port appends ``(start_ns, step_ns, count, op, field)``
+            for every charge (for timelines).
+        """
+        if memory not in (0, 1) or isinstance(memory, bool):
+            raise ValueError(f"memory must be 0 or 1, got {memory!r}")
+        if parity not in (0, 1) or isinstance(parity, bool):
+            raise ValueError(f"parity must be 0 or 1, got {parity!r}")
+        if overrun not in OVERRUN_MODES:
+            raise ValueError(f"overrun must be one of {', '.join(OVERRUN_MODES)}, got {overrun!r}")
+        if isinstance(deadline_ns, bool) or not isinstance(deadline_ns, (int, np.integer)):
+            raise ValueError(f"deadline_ns must be a whole number of ns, got {deadline_ns!r}")
+        return HostPort(self, int(memory), int(parity), int(field), int(deadline_ns), overrun, events)
+
+
+class HostPort:
+    """A :class:`fir.port.PixelPort` on one field of the Framestore-7, charging virtual time.
+
+    Made by :meth:`Host.port`.  Coordinates are (row, col) in field lines and
+    pixels; a pixel is white when non-zero.
+
+    Attributes
+    ----------
+    counts : collections.Counter
+        Operations charged, by name.
+    reads : int
+        Pixels read, of every kind.
+    torn_reads : int
+        Pixels read that showed a newer field than ``field``.
+    deadline_hit : bool
+        True once a charge was stopped at the deadline (mode ``"abandon"``).
+    start_ns : int
+        Clock time when the port was made.
+    """
+
+    __slots__ = ("_fs", "_clock", "_cost", "_abandon", "_events", "memory", "parity", "field",
+                 "deadline_ns", "overrun", "counts", "reads", "torn_reads", "deadline_hit",
+                 "start_ns")
+
+    def __init__(self, host: Host, memory: int, parity: int, field: int, deadline_ns: int,
+                 overrun: str, events: list | None) -> None:
+        self._fs = host.framestore
+        self._clock = host.clock
+        self._cost = host._cost_ns
+        self._abandon = overrun == "abandon"
+        self._events = events
+        self.memory = memory
+        self.parity = parity
+        self.field = field
+        self.deadline_ns = deadline_ns
+        self.overrun = overrun
+        self.counts: Counter[str] = Counter()
+        self.reads = 0
+        self.torn_reads = 0
+        self.deadline_hit = False
+        self.start_ns = self._clock.now_ns
+
+    # -- protocol ------------------------------------------------------------------
+    @property
+    def shape(self) -> tuple[int, int]:
+        """(rows, cols) of a field: (FIELD_ROWS, FIELD_COLS)."""
+        return (_H, _W)
+
+    @property
+    def elapsed_ns(self) -> int:
+        """Virtual time used since the port was made."""
+        return self._clock.now_ns - self.start_ns
+
+    @property
+    def now_ns(self) -> int:
+        """The host's current virtual time."""
+        return self._clock.now_ns
+
+    def _cost_of(self, op: str) -> int:
+        try:
+            return self._cost[op]
+        except KeyError:
+            raise ValueError(f"unknown operation {op!r}; known: {', '.join(OPERATIONS)}") from None
+
+    def _fit(self, now: int, c: int) -> int | None:
+        """Operations of cost ``c`` that fit before the deadline (None: unlimited)."""
+        if not self._abandon or c == 0:
+            return None
+        room = self.deadline_ns - now
+        return room // c if room > 0 else 0
+
+    def _deadline(self, op: str, done: int) -> FieldDeadline:
+        self._clock.advance_to(self.deadline_ns)
+        self.deadline_hit = True
+        return FieldDeadline(f"field {self.field}: deadline at {self.deadline_ns} ns reached "
+                             f"after {done} '{op}' of this call")
+
+    def _bus(self, row: int, col: int) -> BusError:
+        return BusError(f"bus error: field ({row}, {col}) is memory {self.memory} line "
+                        f"{2 * row + self.parity}, pixel {col}, outside the {MEMORY_LINES} x "
+                        f"{FIELD_COLS} memory")
+
+    def _account(self, op: str, now: int, c: int, used: int, seen, field: int) -> None:
+        if used:
+            self._clock.advance(used * c)
+            self.counts[op] += used
+            self.reads += used
+            if isinstance(seen, (int, np.integer)):
+                if seen > field:
+                    self.torn_reads += used
+            else:
+                self.torn_reads += int(np.count_nonzero(seen[:used] > field))
+            if self._events is not None:
+                self._events.append((now, c, used, op, field))
+
+    def _get(self, rows: np.ndarray, cols: np.ndarray, now: int, c: int):
+        n = len(rows)
+        st = self._fs.stable(self.memory, self.parity, now, now + c * max(n - 1, 0))
+        if st is not None:
+            data, k = st
+            return data[rows, cols], k
+        return self._fs.read_rows(self.memory, self.parity, rows, cols, now, c)
+
+    def scan(self, rows, cols, op: str = "probe") -> int:
+        """Read points in order until the first white one; return its index or -1.
+
+        Charges ``op`` for each point read, the hit included; point ``i`` is
+        read at ``now + i*cost(op)``.  Raises :class:`BusError` at the first
+        point outside the memory (after charging the points before it) and,
+        in mode ``"abandon"``, :class:`FieldDeadline` when the next point
+        would pass the deadline (after reading the points that fit).
+        """
+        c = self._cost_of(op)
+        rows = np.asarray(rows, dtype=np.intp)
+        cols = np.asarray(cols, dtype=np.intp)
+        if rows.ndim != 1 or rows.shape != cols.shape:
+            raise ValueError(f"rows and cols must be 1-D of one length, got shapes {rows.shape} "
+                             f"and {cols.shape}")
+        n = rows.shape[0]
+        now = self._clock.now_ns
+        m = n
+        fit = self._fit(now, c)
+        if fit is not None and fit < m:
+            m = fit
+        out = -1
+        if m:
+            r, cc = rows[:m], cols[:m]
+            if r.view(np.uintp).max() >= _H or cc.view(np.uintp).max() >= _W:
+                bad = (r < 0) | (r >= _H) | (cc < 0) | (cc >= _W)
+                out = int(bad.argmax())
+                m = out
+                r, cc = r[:m], cc[:m]
+        if m:
+            vals, seen = self._get(r, cc, now, c)
+            i = int(vals.argmax())
+            if vals[i]:
+                self._account(op, now, c, i + 1, seen, self.field)
+                return i
+            self._account(op, now, c, m, seen, self.field)
+        if m == n:
+            return -1
+        if out >= 0:
+            raise self._bus(int(rows[out]), int(cols[out]))
+        raise self._deadline(op, m)
+
+    def run(self, row: int, col: int, drow: int, dcol: int, limit: int) -> int:
+        """Count white pixels stepping from (row, col) by (drow, dcol), at most ``limit``.
+
+        Reads (row + i*drow, col + i*dcol) for i = 1, 2, ... until a black
+        pixel or ``limit`` white ones; charges ``pixel`` for each pixel read,
+        the black one included.  Raises :class:`BusError` at the first read
+        outside the memory, :class:`FieldDeadline` as :meth:`scan`.
+        """
+        row, col, drow, dcol, limit = int(row), int(col), int(drow), int(dcol), int(limit)
+        if limit < 0:
+            raise ValueError(f"limit must be >= 0, got {limit!r}")
+        if limit == 0:
+            return 0
+        c = self._cost["pixel"]
+        now = self._clock.now_ns
+        m = limit
+        fit = self._fit(now, c)
+        if fit is not None and fit < m:
+            m = fit
+        inside = min(_steps_inside(row, drow, _H), _steps_inside(col, dcol, _W))
+        bus = inside < m
+        if bus:
+            m = inside
+        if m:
+            st = self._fs.stable(self.memory, self.parity, now, now + c * (m - 1))
+            if st is not None:
+                data, seen = st
+                if drow == 0:
+                    stop = col + dcol * (m + 1)
+                    vals = data[row, col + dcol:(stop if stop >= 0 else None):dcol]
+                elif dcol == 0:
+                    stop = row + drow * (m + 1)
+                    vals = data[row + drow:(stop if stop >= 0 else None):drow, col]
+                else:
+                    i = np.arange(1, m + 1)
+                    vals = data[row + drow * i, col + dcol * i]
+            else:
+                i = np.arange(1, m + 1)
+                vals, seen = self._fs.read_rows(self.memory, self.parity, row + drow * i,
+                                                col + dcol * i, now, c)
+            j = int(vals.argmin())
+            if not vals[j]:
+                self._account("pixel", now, c, j + 1, seen, self.field)
+                return j
+            self._account("pixel", now, c, m, seen, self.field)
+        if m == limit:
+            return limit
+        if bus:
+            raise self._bus(row + drow * (m + 1), col + dcol * (m + 1))
+        raise self._deadline("pixel", m)
+
+    def read(self, rows, cols, op: str = "pixel") -> np.ndarray:
+        """Read every point (bool array of shape (n,), True = white), charging ``op`` for each.
+
+        Raises :class:`BusError` / :class:`FieldDeadline` as :meth:`scan`.
+        """
+        c = self._cost_of(op)
+        rows = np.asarray(rows, dtype=np.intp)
+        cols = np.asarray(cols, dtype=np.intp)
+        if rows.ndim != 1 or rows.shape != cols.shape:
+            raise ValueError(f"rows and cols must be 1-D of one length, got shapes {rows.shape} "
+                             f"and {cols.shape}")
+        n = rows.shape[0]
+        now = self._clock.now_ns
+        m = n
+        fit = self._fit(now, c)
+        if fit is not None and fit < m:
+            m = fit
+        out = -1
+        r, cc = rows[:m], cols[:m]
+        if m and (r.view(np.uintp).max() >= _H or cc.view(np.uintp).max() >= _W):
+            bad = (r < 0) | (r >= _H) | (cc < 0) | (cc >= _W)
+            out = int(bad.argmax())
+            m = out
+            r, cc = r[:m], cc[:m]
+        if m:
+            vals, seen = self._get(r, cc, now, c)
+            self._account(op, now, c, m, seen, self.field)
+        else:
+            vals = np.zeros(0, np.uint8)
+        if m == n:
+            return vals != 0
+        if out >= 0:
+            raise self._bus(int(rows[out]), int(cols[out]))
+        raise self._deadline(op, m)
+
+    def charge(self, op: str, count: int = 1) -> None:
+        """Account for ``count`` operations ``op`` that read no pixel.
+
+        In mode ``"abandon"`` the operations that fit before the deadline are
+        charged and :class:`FieldDeadline` is raised for the rest.
+        """
+        c = self._cost_of(op)
+        if isinstance(count, bool) or not isinstance(count, (int, np.integer)) or count < 0:
+            raise ValueError(f"count must be a whole number >= 0, got {count!r}")
+        count = int(count)
+        if not count:
+            return
+        now = self._clock.now_ns
+        fit = self._fit(now, c)
+        done = count if fit is None or fit >= count else fit
+        if done:
+            self._clock.advance(done * c)
+            self.counts[op] += done
+            if self._events is not None:
+                self._events.append((now, c, done, op, self.field))
+        if done < count:
+            raise self._deadline(op, done)
+
+
+def _steps_inside(x: int, d: int, size: int) -> int:
+    """How many steps i = 1, 2, ... keep ``x + i*d`` inside 0..size-1 (a large number if all)."""
+    if d == 0:
+        return 1 << 62 if 0 <= x < size else 0
+    if d > 0:
+        if x + d < 0 or x + d >= size:
+            return 0
+        return (size - 1 - x) // d
+    if x + d >= size or x + d < 0:
+        return 0
+    return x // (-d)

@@ -1,0 +1,422 @@
+"""The whole rig: camera -> Digimax-7 -> Framestore-7 -> 68000 host, field after field.
+
+Timing (paper, section 2)
+-------------------------
+Field ``k`` is written during its own field time, ``[field_start_ns(k),
+field_start_ns(k + 1))``, into memory ``k % 2``.  Its analysis runs while
+field ``k + 1`` is written into the other memory: it starts at
+``field_start_ns(k + 1)`` (or later, if the previous analysis ran late) and
+its deadline is ``field_start_ns(k + 2)``, when field ``k + 2`` starts to
+overwrite the memory.  One field time, 20 ms, is available for each field.
+
+Overrun modes (what happens when an analysis needs more than its 20 ms)
+-------------------------------------------------------------------------
+``"abandon"`` (the default)
+    The port stops at the deadline: the program gets a
+    :class:`vme_sim.errors.FieldDeadline` (a TimeoutError) from the port;
+    if it does not catch it the rig records the error.  The next analysis
+    starts on time.
+``"late"``
+    The analysis finishes late, reading a memory that the next field of
+    its parity is overwriting (tearing); the next analysis starts late, and
+    the debt accumulates.  Reads see newer fields as they really would.
+``"skip"``
+    The analysis finishes late, then the next field (or as many as needed
+    for the following analysis to start on time) is skipped.
+
+A *program* is any callable ``program(port, info) -> dict``: ``port`` is a
+:class:`vme_sim.host.HostPort` (a :class:`fir.port.PixelPort`), ``info`` a
+:class:`FieldInfo`, and the JSON-serialisable dict it returns is kept in the
+field's record.  If it raises :class:`BusError` or :class:`FieldDeadline`, the
+rig records the error text and goes on.
+
+References
+----------
+Keemink, Hoek van Dijke and Snijders (1991), sections 2 and 4.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+from collections import Counter
+from dataclasses import dataclass, field, fields as dc_fields
+from typing import Any, Callable, Iterator
+
+from .camera import Camera
+from .clock import Clock
+from .costs import CostTable
+from .digimax import Digimax
+from .errors import BusError, FieldDeadline
+from .files import check_writable
+from .framestore import Framestore
+from .host import OVERRUN_MODES, Host
+from .log import LogWriter
+from .scene.base import Scene
+from .video import FIELD_NS, field_start_ns
+
+__all__ = ["Rig", "FieldInfo", "FieldRecord", "RunSummary", "describe_program", "Program"]
+
+Program = Callable[..., Any]
+"""``program(port, info: FieldInfo) -> dict``."""
+
+
+@dataclass(frozen=True)
+class FieldInfo:
+    """What a program is told about the field it analyses (times in ns).
+
+    Attributes
+    ----------
+    index : int
+        Field number ``k``.
+    parity : int
+        ``k & 1`` (field row ``r`` is frame line ``2*r + parity``).
+    memory : int
+        ``k % 2``, the memory holding it.
+    start_ns : int
+        When the field started to be written.
+    analysis_start_ns : int
+        When its analysis starts.
+    deadline_ns : int
+        When the next field of its parity starts to overwrite it.
+    """
+
+    index: int
+    parity: int
+    memory: int
+    start_ns: int
+    analysis_start_ns: int
+    deadline_ns: int
+
+
+@dataclass(frozen=True)
+class FieldRecord:
+    """What happened to one field; one line of the log.
+
+    Attributes
+    ----------
+    field, parity, memory : int
+        Field index, its parity and memory.
+    start_ns, analysis_start_ns, analysis_end_ns, deadline_ns : int
+        When it was written, analysed, finished, and due.
+    time_used_ns : int
+        ``analysis_end_ns - analysis_start_ns``.
+    probes, reads, centres : int
+        Probes charged, pixels read of every kind, centres charged.
+    counts : dict
+        Operations charged, by name.
+    overrun : bool
+        The analysis needed more than its time (stopped at the deadline in
+        mode "abandon", or ended after it).
+    skipped : bool
+        Not analysed (mode "skip").
+    torn_reads : int
+        Pixels read that showed a newer field.
+    error : str or None
+        A bus error or deadline the program did not catch.
+    truth : dict
+        Marker name -> [row, col] in field coordinates (time-averaged over
+        the exposure) or None where not visible.
+    result : dict
+        What the program returned.
+    """
+
+    field: int
+    parity: int
+    memory: int
+    start_ns: int
+    analysis_start_ns: int
+    analysis_end_ns: int
+    deadline_ns: int
+    time_used_ns: int
+    probes: int
+    reads: int
+    centres: int
+    counts: dict = field(default_factory=dict)
+    overrun: bool = False
+    skipped: bool = False
+    torn_reads: int = 0
+    error: str | None = None
+    truth: dict = field(default_factory=dict)
+    result: dict = field(default_factory=dict)
+
+    def to_json(self) -> dict[str, Any]:
+        """The record as a JSON-serialisable dict (keys in declaration order)."""
+        return {f.name: getattr(self, f.name) for f in dc_fields(self)}
+
+    @classmethod
+    def from_json(cls, obj: dict[str, Any] | str) -> "FieldRecord":
+        """The record from :meth:`to_json` output (a dict or a JSON string)."""
+        if isinstance(obj, str):
+            obj = json.loads(obj)
+        if not isinstance(obj, dict):
+            raise TypeError(f"a field record must be a JSON object, got {type(obj).__name__}")
+        names = [f.name for f in dc_fields(cls)]
+        missing = [n for n in names if n not in obj]
+        if missing:
+            raise KeyError(f"missing {', '.join(missing)}")
+        return cls(**{n: obj[n] for n in names})
+
+
+class RunSummary:
+    """Streaming summary of a run: ``add(record)`` for each field, then ``to_json()``.
+
+    Nothing is stored per field: probe counts go into an integer histogram,
+    so the 99th percentile is exact.
+
+    Parameters
+    ----------
+    costs : CostTable, optional
+        The run's cost table (budget figures come from it).
+    """
+
+    def __init__(self, costs: CostTable | None = None) -> None:
+        self._costs = costs if costs is not None else CostTable()
+        self.fields = 0
+        self.skipped = 0
+        self.overruns = 0
+        self.errors = 0
+        self.torn_reads = 0
+        self.torn_fields = 0
+        self.reads = 0
+        self.centres = 0
+        self._probes = Counter()
+        self._probe_sum = 0
+        self._time_sum = 0
+        self._time_max = 0
+
+    def add(self, record: FieldRecord) -> None:
+        """Account for one field."""
+        self.fields += 1
+        if record.skipped:
+            self.skipped += 1
+            return
+        self.overruns += bool(record.overrun)
+        self.errors += record.error is not None
+        self.torn_reads += record.torn_reads
+        self.torn_fields += record.torn_reads > 0
+        self.reads += record.reads
+        self.centres += record.centres
+        self._probes[record.probes] += 1
+        self._probe_sum += record.probes
+        self._time_sum += record.time_used_ns
+        self._time_max = max(self._time_max, record.time_used_ns)
+
+    @property
+    def analysed(self) -> int:
+        """Fields analysed (not skipped)."""
+        return self.fields - self.skipped
+
+    def probes_percentile(self, q: float) -> int:
+        """Nearest-rank percentile ``q`` (0 < q <= 100) of probes per analysed field."""
+        n = self.analysed
+        if n == 0:
+            return 0
+        rank = max(1, math.ceil(q / 100 * n))
+        seen = 0
+        for v in sorted(self._probes):
+            seen += self._probes[v]
+            if seen >= rank:
+                return v
+        return max(self._probes)  # pragma: no cover
+
+    def to_json(self) -> dict[str, Any]:
+        """The summary as a dict (later versions add keys, never rename them)."""
+        n = self.analysed
+        return {
+            "fields": self.fields,
+            "analysed": n,
+            "skipped": self.skipped,
+            "budget_ms": FIELD_NS / 1e6,
+            "budget_probes": self._costs.budget_probes(),
+            "centre_cost_probes": self._costs.centre_cost_probes(),
+            "overruns": self.overruns,
+            "errors": self.errors,
+            "torn_reads": self.torn_reads,
+            "torn_fields": self.torn_fields,
+            "reads": self.reads,
+            "centres": self.centres,
+            "probes_per_field": {
+                "max": max(self._probes) if n else 0,
+                "mean": round(self._probe_sum / n, 6) if n else 0.0,
+                "p99": self.probes_percentile(99),
+            },
+            "time_per_field_ms": {
+                "max": self._time_max / 1e6,
+                "mean": round(self._time_sum / n / 1e6, 6) if n else 0.0,
+            },
+        }
+
+
+def describe_program(program: Any) -> dict[str, Any]:
+    """A JSON description of a program: its ``describe()`` if it has one, else its name."""
+    d = getattr(program, "describe", None)
+    if callable(d):
+        out = d()
+        if isinstance(out, dict):
+            return out
+    name = getattr(program, "__qualname__", None) or type(program).__qualname__
+    module = getattr(program, "__module__", None) or type(program).__module__
+    return {"name": f"{module}.{name}"}
+
+
+class Rig:
+    """The emulated rig, ready to run an analysis program on a scene.
+
+    Parameters
+    ----------
+    scene : Scene
+        What the camera films.
+    camera : Camera, optional
+        Default ``Camera()`` (interline sensor, no jitter, no noise).
+    digimax : Digimax, optional
+        Default ``Digimax()`` (threshold 128).
+    costs : CostTable, optional
+        Default: the paper's table.
+    overrun : {"abandon", "late", "skip"}
+        What an analysis that needs more than 20 ms does (see the module).
+    seed : int
+        Seed of the camera's jitter and noise.
+
+    Examples
+    --------
+    >>> from vme_sim.scene.builtin import MovingMarkers
+    >>> from vme_sim.programs import GridProgram
+    >>> rig = Rig(MovingMarkers())
+    >>> recs = list(rig.run(GridProgram(), fields=2))
+    >>> [r.probes <= rig.costs.budget_probes() for r in recs]
+    [True, True]
+    """
+
+    def __init__(self, scene: Scene, camera: Camera | None = None, digimax: Digimax | None = None,
+                 costs: CostTable | None = None, overrun: str = "abandon", seed: int = 0) -> None:
+        if not isinstance(scene, Scene):
+            raise TypeError(f"scene must be a Scene (markers, extras, params, marker_names, "
+                            f"background), got {scene!r}")
+        if camera is not None and not isinstance(camera, Camera):
+            raise TypeError(f"camera must be a Camera, got {camera!r}")
+        if digimax is not None and not isinstance(digimax, Digimax):
+            raise TypeError(f"digimax must be a Digimax, got {digimax!r}")
+        if costs is not None and not isinstance(costs, CostTable):
+            raise TypeError(f"costs must be a CostTable, got {costs!r}")
+        if overrun not in OVERRUN_MODES:
+            raise ValueError(f"overrun must be one of {', '.join(OVERRUN_MODES)}, got {overrun!r}")
+        if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+            raise ValueError(f"seed must be a whole number >= 0, got {seed!r}")
+        self.scene = scene
+        self.camera = camera if camera is not None else Camera()
+        self.digimax = digimax if digimax is not None else Digimax()
+        self.costs = costs if costs is not None else CostTable()
+        self.overrun = overrun
+        self.seed = seed
+
+    def render(self, k: int):
+        """Field ``k`` as stored: uint8 array (FIELD_ROWS, FIELD_COLS)."""
+        return self.digimax.digitise(self.camera.render(self.scene, k, self.seed))
+
+    def header(self, program: Any, fields: int) -> dict[str, Any]:
+        """The log header of a run of ``program`` over ``fields`` fields (no wall-clock time)."""
+        return {"costs": self.costs.as_ms(), "scene": self.scene.params(),
+                "camera": self.camera.params(), "digimax": self.digimax.params(),
+                "seed": self.seed, "overrun": self.overrun,
+                "program": describe_program(program), "fields": fields}
+
+    def run(self, program: Program, fields: int, log: str | os.PathLike | None = None,
+            events: list | None = None) -> Iterator[FieldRecord]:
+        """Run ``program`` on ``fields`` fields; yield one :class:`FieldRecord` each, streaming.
+
+        Parameters
+        ----------
+        program : callable
+            ``program(port, info) -> dict``.
+        fields : int
+            Number of fields (>= 0); 50 a second.
+        log : path-like, optional
+            Write a log (see :mod:`vme_sim.log`); it appears only when the
+            run has been consumed to the end.
+        events : list, optional
+            Collects ``(start_ns, step_ns, count, op, field)`` for every
+            charge, for timelines (see :mod:`vme_sim.timeline`).
+
+        Raises
+        ------
+        ValueError
+            For a bad ``fields`` or an unwritable ``log`` path, at once.
+        """
+        if not callable(program):
+            raise TypeError(f"program must be callable (port, info) -> dict, got {program!r}")
+        if isinstance(fields, bool) or not isinstance(fields, int) or fields < 0:
+            raise ValueError(f"fields must be a whole number >= 0, got {fields!r}")
+        if log is not None:
+            check_writable(log)
+        return self._run(program, fields, log, events)
+
+    def _run(self, program, fields, log, events) -> Iterator[FieldRecord]:
+        if log is None:
+            yield from self._fields(program, fields, events)
+            return
+        with LogWriter(log, self.header(program, fields)) as writer:
+            for rec in self._fields(program, fields, events):
+                writer.write(rec)
+                yield rec
+
+    def _fields(self, program, fields: int, events) -> Iterator[FieldRecord]:
+        camera, scene, digimax, seed = self.camera, self.scene, self.digimax, self.seed
+        truths: dict[int, dict] = {}
+
+        def source(k: int):
+            a = camera.render(scene, k, seed)
+            if k < fields:
+                truths[k] = a.truth
+            return digimax.digitise(a)
+
+        clock = Clock()
+        host = Host(Framestore(source), clock, self.costs)
+        mode = self.overrun
+        k = 0
+        while k < fields:
+            start = field_start_ns(k)
+            deadline = field_start_ns(k + 2)
+            clock.advance_to(field_start_ns(k + 1))
+            a_start = clock.now_ns
+            info = FieldInfo(k, k & 1, k % 2, start, a_start, deadline)
+            port = host.port(k % 2, k & 1, k, deadline, mode, events)
+            error = None
+            try:
+                result = program(port, info)
+            except (BusError, FieldDeadline) as exc:
+                error = f"{type(exc).__name__}: {exc}"
+                result = {}
+            if result is None:
+                result = {}
+            if not isinstance(result, dict):
+                raise TypeError(f"program {describe_program(program)} returned "
+                                f"{type(result).__name__}, not a dict")
+            end = clock.now_ns
+            counts = dict(port.counts)
+            truth = truths.pop(k, None)
+            if truth is None:
+                truth = camera.truth(scene, k)
+            for old in [j for j in truths if j < k]:
+                del truths[old]
+            yield FieldRecord(
+                field=k, parity=k & 1, memory=k % 2, start_ns=start, analysis_start_ns=a_start,
+                analysis_end_ns=end, deadline_ns=deadline, time_used_ns=end - a_start,
+                probes=counts.get("probe", 0), reads=port.reads, centres=counts.get("centre", 0),
+                counts=counts, overrun=bool(port.deadline_hit or end > deadline), skipped=False,
+                torn_reads=port.torn_reads, error=error, truth=truth, result=result)
+            k += 1
+            if mode == "skip" and end > deadline:
+                # skip every field whose analysis could not start on time
+                while k < fields and field_start_ns(k + 1) < end:
+                    truth = truths.pop(k, None) or camera.truth(scene, k)
+                    s = field_start_ns(k)
+                    yield FieldRecord(
+                        field=k, parity=k & 1, memory=k % 2, start_ns=s,
+                        analysis_start_ns=field_start_ns(k + 1),
+                        analysis_end_ns=field_start_ns(k + 1),
+                        deadline_ns=field_start_ns(k + 2), time_used_ns=0, probes=0, reads=0,
+                        centres=0, counts={}, overrun=False, skipped=True, torn_reads=0,
+                        error=None, truth=truth, result={})
+                    k += 1
