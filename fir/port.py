@@ -105,6 +105,9 @@ class ArrayPort:
         if image.ndim != 2:
             raise ValueError(f"image must be 2-D (rows, cols), got shape {image.shape}")
         self._white = image != 0
+        self._h, self._w = self._white.shape
+        self._flat = self._white.ravel()     # a view: flat index row * w + col
+        self._bytes: bytes | None = None     # the same, as bytes, made on the first run
         self.counts: Counter[str] = Counter()
         self.reads = 0
 
@@ -113,18 +116,31 @@ class ArrayPort:
         return self._white.shape  # type: ignore[return-value]
 
     def _first_outside(self, rows: np.ndarray, cols: np.ndarray) -> int:
-        h, w = self._white.shape
+        h, w = self._h, self._w
         bad = (rows < 0) | (rows >= h) | (cols < 0) | (cols >= w)
         return int(bad.argmax()) if bad.any() else -1
 
     def scan(self, rows, cols, op: str = "probe") -> int:
         rows = np.asarray(rows, dtype=np.intp)
         cols = np.asarray(cols, dtype=np.intp)
-        out = self._first_outside(rows, cols)
-        n = len(rows) if out < 0 else out
-        hits = self._white[rows[:n], cols[:n]]
-        first = int(hits.argmax()) if n and hits.any() else -1
-        used = n if first < 0 else first + 1
+        n = len(rows)
+        if n == 0:
+            return -1
+        h, w = self._h, self._w
+        # one test for "all inside": a negative value or one past the edge sets the sign bit
+        if (rows | cols | (h - 1 - rows) | (w - 1 - cols)).min() >= 0:
+            out = -1
+            hits = self._flat[rows * w + cols]
+        else:
+            out = self._first_outside(rows, cols)
+            n = out
+            hits = self._flat[rows[:n] * w + cols[:n]]
+        first = int(hits.argmax()) if n else 0
+        if n and hits[first]:
+            used = first + 1
+        else:
+            first = -1
+            used = n
         self.counts[op] += used
         self.reads += used
         if first < 0 and out >= 0:
@@ -132,19 +148,26 @@ class ArrayPort:
         return first
 
     def run(self, row: int, col: int, drow: int, dcol: int, limit: int) -> int:
-        h, w = self._white.shape
+        h, w = self._h, self._w
+        flat = self._bytes
+        if flat is None:
+            flat = self._bytes = self._flat.tobytes()
         count = 0
+        reads = 0
         r, c = row, col
-        while count < limit:
-            r += drow
-            c += dcol
-            if not (0 <= r < h and 0 <= c < w):
-                raise OffPicture(f"read at (row={r}, col={c}) outside the {self.shape} field")
-            self.counts["pixel"] += 1
-            self.reads += 1
-            if not self._white[r, c]:
-                break
-            count += 1
+        try:
+            while count < limit:
+                r += drow
+                c += dcol
+                if not (0 <= r < h and 0 <= c < w):
+                    raise OffPicture(f"read at (row={r}, col={c}) outside the {self.shape} field")
+                reads += 1
+                if not flat[r * w + c]:
+                    break
+                count += 1
+        finally:
+            self.counts["pixel"] += reads
+            self.reads += reads
         return count
 
     def read(self, rows, cols, op: str = "pixel") -> np.ndarray:
