@@ -14,6 +14,7 @@ __all__ = ["main", "build_parser"]
 # which adds its parser and sets ``func`` to a callable taking the parsed args and
 # returning an exit code.
 COMMANDS: tuple[str, ...] = (
+    "run",
     "reproduce",
     "gait",
     "importcmd",

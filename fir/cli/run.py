@@ -1,0 +1,206 @@
+"""``fir-rig run``: run the emulated rig on the built-in scene and program.
+
+The command is built from small pieces so that later options (a plan, a
+trace, a strategy) can replace the scene or the program without touching
+the rest: :func:`add_run_arguments` adds the shared options,
+:func:`build_scene` and :func:`build_program` make what is filmed and what
+analyses it, :func:`build_camera` and :func:`build_digimax` the hardware, and
+:func:`execute` runs it and prints the summary.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from typing import Any
+
+from vme_sim.camera import Camera, FrameTransfer, Interline, Shutter, Strobe
+from vme_sim.digimax import Digimax, load_lut
+from vme_sim.files import check_writable
+from vme_sim.host import OVERRUN_MODES
+from vme_sim.programs import GridProgram
+from vme_sim.rig import Rig, RunSummary
+from vme_sim.scene.builtin import MovingMarkers
+from vme_sim.video import FIELDS_PER_S
+
+from .common import (UsageError, add_cost_option, cost_table, non_negative_int, positive_float,
+                     print_json, progress)
+
+__all__ = ["register", "add_run_arguments", "build_scene", "build_program", "build_camera",
+           "build_digimax", "parse_exposure", "fields_for", "execute", "command"]
+
+
+def register(subparsers: Any) -> None:
+    """Add the ``run`` command."""
+    p = subparsers.add_parser(
+        "run", help="run the emulated rig on the built-in scene and print a summary",
+        description="Run the emulated 1991 rig (camera, Digimax-7, Framestore-7, 68000) for a "
+                    "number of seconds on the built-in scene of six moving markers, analysed "
+                    "by the built-in systematic grid scan, and print what it cost.")
+    add_run_arguments(p)
+    p.set_defaults(func=command)
+
+
+def add_run_arguments(p: argparse.ArgumentParser) -> None:
+    """The options every run shares (duration, seed, costs, overrun, log, video chain)."""
+    p.add_argument("--seconds", type=positive_float, required=True, metavar="S",
+                   help="video time to run, > 0 (50 fields a second)")
+    p.add_argument("--seed", type=non_negative_int, default=0, metavar="N",
+                   help="seed of the scene and of the camera's jitter and noise (default 0)")
+    add_cost_option(p)
+    p.add_argument("--overrun", choices=OVERRUN_MODES, default="abandon",
+                   help="when an analysis needs more than 20 ms: abandon it at the deadline "
+                        "(default), finish late reading torn memory, or finish late and skip "
+                        "the next field")
+    p.add_argument("--log", metavar="FILE", default=None,
+                   help="write a JSON-lines log of every field (written whole or not at all)")
+    p.add_argument("--json", action="store_true", help="print one JSON object instead of text")
+    p.add_argument("--lut", metavar="FILE", default=None,
+                   help="load the Digimax lookup table: 256 whole numbers 0..255 (or a .npy)")
+    p.add_argument("--threshold", type=non_negative_int, default=None, metavar="N",
+                   help="grey level 0..256 at and above which a pixel is white (default 128)")
+    p.add_argument("--exposure", default="interline", metavar="KIND",
+                   help="interline (40 ms, the paper's camera), frame-transfer (20 ms), "
+                        "shutter:MS, or strobe:HZ[:frame-transfer] (default interline)")
+    p.add_argument("--jitter", type=float, default=0.0, metavar="PX",
+                   help="sync jitter: standard deviation of a per-line offset in pixels "
+                        "(default 0; the paper estimates about 1)")
+
+
+def fields_for(seconds: float) -> int:
+    """Fields in ``seconds`` of video: ``round(seconds * 50)``, at least 1."""
+    return max(1, round(seconds * FIELDS_PER_S))
+
+
+def parse_exposure(text: str):
+    """The exposure model named by ``--exposure``; ValueError with a clear message if bad."""
+    t = text.strip().lower()
+    if t == "interline":
+        return Interline()
+    if t in ("frame-transfer", "frametransfer", "ft"):
+        return FrameTransfer()
+    kind, _, rest = t.partition(":")
+    if kind == "shutter":
+        try:
+            ms = float(rest)
+        except ValueError:
+            raise ValueError(f"--exposure {text!r}: shutter needs a time in ms, e.g. shutter:2") from None
+        if not 0 < ms <= 40:
+            raise ValueError(f"--exposure {text!r}: shutter time must be in (0, 40] ms")
+        return Shutter(round(ms * 1e6))
+    if kind == "strobe":
+        hz_text, _, sensor_text = rest.partition(":")
+        try:
+            hz = float(hz_text)
+        except ValueError:
+            raise ValueError(f"--exposure {text!r}: strobe needs a rate in Hz, e.g. strobe:25") from None
+        if sensor_text in ("", "interline"):
+            sensor = Interline()
+        elif sensor_text in ("frame-transfer", "ft"):
+            sensor = FrameTransfer()
+        else:
+            raise ValueError(f"--exposure {text!r}: unknown sensor {sensor_text!r} "
+                             f"(interline or frame-transfer)")
+        try:
+            return Strobe(hz, sensor=sensor)
+        except ValueError as exc:
+            raise ValueError(f"--exposure {text!r}: {exc}") from None
+    raise ValueError(f"--exposure {text!r}: expected interline, frame-transfer, shutter:MS or "
+                     f"strobe:HZ[:frame-transfer]")
+
+
+def build_scene(args: argparse.Namespace):
+    """What the camera films: the built-in six moving markers."""
+    return MovingMarkers(seed=args.seed)
+
+
+def build_program(args: argparse.Namespace, scene: Any):
+    """What analyses each field: the built-in systematic grid scan, sized to the markers."""
+    diameter = getattr(scene, "diameter", None)
+    return GridProgram() if diameter is None else GridProgram(diameter=diameter)
+
+
+def build_camera(args: argparse.Namespace) -> Camera:
+    """The camera from ``--exposure`` and ``--jitter``."""
+    try:
+        exposure = parse_exposure(args.exposure)
+        return Camera(exposure=exposure, jitter_px=args.jitter)
+    except (ValueError, TypeError) as exc:
+        msg = str(exc)
+        if "jitter" in msg:
+            msg = f"--jitter: {msg}"
+        raise UsageError(msg) from None
+
+
+def build_digimax(args: argparse.Namespace) -> Digimax:
+    """The digitiser from ``--lut`` or ``--threshold``."""
+    if args.lut is not None and args.threshold is not None:
+        raise UsageError("give either --lut or --threshold, not both")
+    if args.lut is not None:
+        try:
+            return Digimax(lut=load_lut(args.lut))
+        except ValueError as exc:
+            raise UsageError(f"--lut: {exc}") from None
+    try:
+        return Digimax() if args.threshold is None else Digimax(threshold=args.threshold)
+    except ValueError as exc:
+        raise UsageError(f"--threshold: {exc}") from None
+
+
+def execute(args: argparse.Namespace, scene: Any, program: Any) -> int:
+    """Run ``program`` on ``scene`` with the rig the options describe; print the summary."""
+    costs = cost_table(args)
+    camera = build_camera(args)
+    digimax = build_digimax(args)
+    if args.log is not None:
+        try:
+            check_writable(args.log)
+        except ValueError as exc:
+            raise UsageError(f"--log: {exc}") from None
+    rig = Rig(scene, camera=camera, digimax=digimax, costs=costs, overrun=args.overrun,
+              seed=args.seed)
+    n = fields_for(args.seconds)
+    summary = RunSummary(costs)
+    try:
+        for i, rec in enumerate(rig.run(program, n, log=args.log), start=1):
+            summary.add(rec)
+            progress(i, n, every=0)
+    except OSError as exc:
+        raise UsageError(f"--log: cannot write {args.log} ({exc.strerror or exc})") from None
+    out = summary.to_json()
+    out["seconds"] = n / FIELDS_PER_S
+    out["overrun_mode"] = args.overrun
+    if args.json:
+        print_json(out)
+    else:
+        _print_text(out, rig, program)
+    return 0
+
+
+def command(args: argparse.Namespace) -> int:
+    """``fir-rig run``."""
+    scene = build_scene(args)
+    program = build_program(args, scene)
+    return execute(args, scene, program)
+
+
+def _print_text(s: dict, rig: Rig, program: Any) -> None:
+    w = sys.stdout.write
+    p = s["probes_per_field"]
+    t = s["time_per_field_ms"]
+    w(f"fir-rig run: {s['fields']} fields ({s['seconds']:g} s of video), "
+      f"{len(rig.scene.marker_names)} markers, overrun mode {s['overrun_mode']}, "
+      f"seed {rig.seed}\n")
+    w(f"  program:        {program!r}\n")
+    w(f"  budget:         {s['budget_ms']:g} ms a field = {s['budget_probes']} probes; "
+      f"a centre costs {s['centre_cost_probes']:g} probes\n")
+    w(f"  probes/field:   mean {p['mean']:.1f}, p99 {p['p99']}, max {p['max']}\n")
+    w(f"  time/field:     mean {t['mean']:.2f} ms, max {t['max']:.2f} ms\n")
+    w(f"  centres:        {s['centres']} ({s['centres'] / max(s['analysed'], 1):.2f} a field)\n")
+    w(f"  overruns:       {s['overruns']} of {s['analysed']} analysed fields"
+      + (f", {s['skipped']} skipped" if s["skipped"] else "") + "\n")
+    if s["torn_reads"]:
+        w(f"  torn reads:     {s['torn_reads']} pixels in {s['torn_fields']} fields showed a "
+          f"newer field\n")
+    if s["errors"]:
+        w(f"  errors:         {s['errors']} fields ended with a bus error or deadline\n")
