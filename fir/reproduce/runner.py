@@ -31,6 +31,8 @@ __all__ = ["EXPERIMENTS", "reproduce"]
 EXPERIMENTS: tuple[str, ...] = (
     "budget",
     "capacity",
+    "blur",
+    "sync",
 )
 """Experiment modules of :mod:`fir.reproduce`, in report order."""
 

@@ -1,0 +1,654 @@
+"""Claim 6 (Discussion): blur spoils the chord centre; the centre of gravity is better but too
+slow; a strobe or a shutter keeps the images round; an interline sensor allows strobing at 25 Hz
+only, a frame-transfer sensor at 50 Hz.
+
+The gait scene is filmed under six exposures (the paper's interline sensor integrating 40 ms, a
+frame-transfer sensor integrating 20 ms, a 2 ms electronic shutter, a 25 Hz strobe on the
+interline sensor, a 50 Hz strobe on the frame-transfer sensor, and a 50 Hz strobe forced onto the
+interline sensor, which the camera refuses unless double images are allowed).  For each one:
+
+* gait6 with the chord-midpoint centre (Fig. 3) runs on the rig as the paper's system did
+  (20 ms per field, abandoned at the deadline);
+* gait6 with the centre of gravity (fir's ``centre = "cog"``) runs on the rig too, where it
+  cannot finish, and, to see how good it would be, on the *same stored fields* with unlimited
+  time: the same host port and cost table, on a framestore that nothing overwrites
+  (:func:`untimed_field`).  Its time per field is what the host charged.
+
+Centre errors are distances from the camera's truth (the marker's centre averaged over the
+exposure, or over the flashes) in field units (a field line and a pixel each count as one).  A
+reported centre nearer another marker's truth than its own is counted as a *misidentified* find
+(the plan's doing, e.g. gait6's malleolus triangle taking the heel) and left out of the centre
+error, which is about the centre construction.
+
+This module also holds the helpers the other rig experiments use (:func:`run_records`,
+:func:`centre_stats`, :func:`untimed_field`, :func:`marker_speeds`).
+
+References
+----------
+Keemink, Hoek van Dijke and Snijders (1991), Fig. 3 and section 5 (Discussion).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import replace
+from typing import Any, Iterable, Sequence
+
+import numpy as np
+
+from vme_sim.camera import Camera, FrameTransfer, Interline, Shutter, Strobe, max_strobe_hz
+from vme_sim.clock import Clock
+from vme_sim.framestore import Framestore
+from vme_sim.host import Host
+from vme_sim.rig import FieldInfo, FieldRecord, Rig
+from vme_sim.scene.gait import GaitScene
+from vme_sim.video import FIELD_NS, field_start_ns
+
+from fir.lattice import FIELD_ASPECT
+from fir.plan import Plan, load_plan
+from fir.program import FirProgram
+
+from .claims import Claim
+from .context import Context
+
+__all__ = ["TITLE", "run", "EXPOSURES", "cog_plan", "run_records", "untimed_field",
+           "centre_stats", "pooled", "marker_speeds", "measure_exposure"]
+
+TITLE = "blur at speed: chord centre, centre of gravity, shutter and strobe (claim 6)"
+
+FAST = ("heel", "metatarsal")
+"""The foot markers, the fastest of the gait (about 2.5 m/s at mid-swing)."""
+SLOW = ("trochanter", "thigh")
+
+EXPOSURES: tuple[tuple[str, str], ...] = (
+    ("interline-40ms", "interline 40 ms (paper's camera)"),
+    ("frame-transfer-20ms", "frame transfer 20 ms"),
+    ("shutter-2ms", "electronic shutter 2 ms"),
+    ("strobe-25hz-interline", "strobe 25 Hz, interline"),
+    ("strobe-50hz-frame-transfer", "strobe 50 Hz, frame transfer"),
+    ("strobe-50hz-interline", "strobe 50 Hz, interline (double images)"),
+)
+"""Key and label of each exposure, in report order."""
+
+
+def _exposure(key: str):
+    if key == "interline-40ms":
+        return Interline()
+    if key == "frame-transfer-20ms":
+        return FrameTransfer()
+    if key == "shutter-2ms":
+        return Shutter(2_000_000)
+    if key == "strobe-25hz-interline":
+        return Strobe(25.0)
+    if key == "strobe-50hz-frame-transfer":
+        return Strobe(50.0, sensor=FrameTransfer())
+    if key == "strobe-50hz-interline":
+        return Strobe(50.0, allow_multiple=True)
+    raise ValueError(f"unknown exposure {key!r}; known: {', '.join(k for k, _ in EXPOSURES)}")
+
+
+# -- helpers shared by the rig experiments ------------------------------------------------------
+
+def cog_plan(plan: Plan) -> Plan:
+    """``plan`` with every matrix computing the centre of gravity instead of the chords."""
+    if not isinstance(plan, Plan):
+        raise TypeError(f"plan must be a Plan, got {plan!r}")
+    return replace(plan, name=f"{plan.name}-cog",
+                   matrices=tuple(replace(s, centre="cog") for s in plan.matrices))
+
+
+def run_records(rig: Rig, program, fields: int, events: list | None = None) -> list[FieldRecord]:
+    """Run ``program`` on ``rig`` for ``fields`` fields and keep every record."""
+    return list(rig.run(program, fields, events=events))
+
+
+def untimed_field(rig: Rig, program, k: int) -> tuple[dict, int, dict]:
+    """Analyse the stored field ``k`` of ``rig`` with all the time the program needs.
+
+    The field the rig would store (``rig.render(k)``) is written alone into a fresh
+    framestore; a host with the rig's cost table analyses it from the usual start
+    (``field_start_ns(k + 1)``) in overrun mode ``"late"``, so nothing stops it and
+    nothing overwrites the memory.  This is the real port and cost table with the
+    deadline taken away, to ask how good and how slow a method would be.
+
+    Returns
+    -------
+    result : dict
+        What the program returned.
+    time_ns : int
+        Virtual time the host charged.
+    truth : dict
+        The camera's truth for field ``k``.
+    """
+    if isinstance(k, bool) or not isinstance(k, int) or k < 0:
+        raise ValueError(f"k must be a field index >= 0, got {k!r}")
+    fs = Framestore()
+    fs.write(k, rig.render(k))
+    t0 = field_start_ns(k + 1)
+    host = Host(fs, Clock(t0), rig.costs)
+    port = host.port(k % 2, k & 1, k, field_start_ns(k + 2), overrun="late")
+    info = FieldInfo(k, k & 1, k % 2, field_start_ns(k), t0, field_start_ns(k + 2))
+    result = program(port, info)
+    return result, port.elapsed_ns, rig.camera.truth(rig.scene, k)
+
+
+def _nearest(pos, own, others) -> bool:
+    """True if ``pos`` is at least as near ``own`` as every position in ``others``."""
+    e = math.hypot(pos[0] - own[0], pos[1] - own[1])
+    for o in others:
+        if o is not None and math.hypot(pos[0] - o[0], pos[1] - o[1]) < e:
+            return False
+    return True
+
+
+def centre_stats(pairs: Iterable[tuple[dict, dict]], names: Sequence[str],
+                 decoys: Iterable[Sequence] | None = None) -> dict[str, dict[str, Any]]:
+    """Centre errors per marker over fields given as ``(truth, centres)`` pairs.
+
+    Parameters
+    ----------
+    pairs : iterable of (dict, dict)
+        ``truth`` {marker: [row, col] or None} and ``centres`` {marker: [row, col] or
+        None} of each field (field lines and pixels).
+    names : sequence of str
+        Markers to report.
+    decoys : iterable of sequences of [row, col], optional
+        Per field, the true centres of other bright objects (reflections); a find
+        nearer one of them than its own marker is misidentified too.
+
+    Returns
+    -------
+    dict
+        ``{marker: {visible, found, right, misidentified, rms_px, max_px, errors}}``:
+        ``rms_px``/``max_px`` over the right finds (None if none), ``errors`` the
+        list of their errors (for pooling and figures).
+    """
+    out = {nm: {"visible": 0, "found": 0, "right": 0, "misidentified": 0, "errors": [],
+                "fields": []} for nm in names}
+    dec = iter(decoys) if decoys is not None else None
+    for j, (truth, centres) in enumerate(pairs):
+        extra = list(next(dec)) if dec is not None else []
+        for nm in names:
+            t = truth.get(nm)
+            if t is None:
+                continue
+            st = out[nm]
+            st["visible"] += 1
+            c = centres.get(nm)
+            if c is None:
+                continue
+            st["found"] += 1
+            others = [truth.get(o) for o in truth if o != nm] + extra
+            if _nearest(c, t, others):
+                st["right"] += 1
+                st["errors"].append(math.hypot(c[0] - t[0], c[1] - t[1]))
+                st["fields"].append(j)
+            else:
+                st["misidentified"] += 1
+    for st in out.values():
+        e = np.asarray(st["errors"])
+        st["rms_px"] = float(np.sqrt(np.mean(e * e))) if e.size else None
+        st["max_px"] = float(e.max()) if e.size else None
+    return out
+
+
+def pooled(stats: dict, names: Sequence[str]) -> dict[str, Any]:
+    """rms and max error pooled over ``names`` from :func:`centre_stats` output."""
+    e = np.concatenate([np.asarray(stats[nm]["errors"], float) for nm in names]) if names else np.zeros(0)
+    vis = sum(stats[nm]["visible"] for nm in names)
+    right = sum(stats[nm]["right"] for nm in names)
+    return {"rms_px": float(np.sqrt(np.mean(e * e))) if e.size else None,
+            "max_px": float(e.max()) if e.size else None,
+            "found_rate": right / vis if vis else None,
+            "misidentified": sum(stats[nm]["misidentified"] for nm in names),
+            "n": int(e.size)}
+
+
+def marker_speeds(scene, fields: int) -> np.ndarray:
+    """Speed of each marker over the 20 ms before each field's charge transfer.
+
+    Returns
+    -------
+    ndarray, shape (fields, n_markers)
+        Field units per field time: ``hypot(d_frame_rows / 2, d_cols)`` over
+        ``[field_start_ns(k) - 20 ms, field_start_ns(k)]`` (clipped at 0).
+    """
+    k = np.arange(fields, dtype=np.int64)
+    t1 = k * FIELD_NS
+    t0 = np.maximum(t1 - FIELD_NS, 0)
+    a, b = scene.markers(t0), scene.markers(t1)
+    return np.hypot((b.row - a.row) / 2, b.col - a.col)
+
+
+def _strip(stats: dict) -> dict:
+    return {nm: {k: (round(v, 4) if isinstance(v, float) else v) for k, v in st.items()
+                 if k not in ("errors", "fields")} for nm, st in stats.items()}
+
+
+def _fmt(x) -> str:
+    return "-" if x is None else f"{x:.2f}"
+
+
+# -- the experiment ------------------------------------------------------------------------------
+
+def measure_exposure(scene, exposure, fields: int, costs, seed: int = 0,
+                     plan: Plan | None = None) -> dict[str, Any]:
+    """Chord centre on the rig, centre of gravity on the rig and untimed, for one exposure.
+
+    Returns
+    -------
+    dict
+        ``chords`` and ``cog`` (:func:`centre_stats` per marker), ``cog_rig`` (the same
+        on the rig, abandoned at the deadline), ``chord_time_ms`` and ``cog_time_ms``
+        (mean and max per field), ``cog_over_budget`` (fields whose untimed centre of
+        gravity needed more than a field time), failures, and the records.
+    """
+    plan = plan if plan is not None else load_plan("gait6")
+    names = plan.markers
+    rig = Rig(scene, camera=Camera(exposure=exposure), costs=costs, seed=seed)
+    recs = run_records(rig, FirProgram(plan), fields)
+    chords = centre_stats(((r.truth, r.result.get("centres", {})) for r in recs), names)
+    cplan = cog_plan(plan)
+    cog_rig_recs = run_records(rig, FirProgram(cplan), fields)
+    cog_rig = centre_stats(((r.truth, r.result.get("centres", {})) for r in cog_rig_recs), names)
+    cprog = FirProgram(cplan)
+    cog_pairs, cog_t = [], []
+    for k in range(fields):
+        res, t_ns, truth = untimed_field(rig, cprog, k)
+        cog_pairs.append((truth, res["centres"]))
+        cog_t.append(t_ns)
+    cog = centre_stats(cog_pairs, names)
+    ct = np.asarray([r.time_used_ns for r in recs], float) / 1e6
+    gt = np.asarray(cog_t, float) / 1e6
+    return {
+        "chords": chords, "cog": cog, "cog_rig": cog_rig, "records": recs,
+        "chord_time_ms": {"mean": float(ct.mean()), "max": float(ct.max())},
+        "chord_failed": sum(bool(r.result.get("failed")) for r in recs),
+        "chord_overruns": sum(r.overrun for r in recs),
+        "cog_time_ms": {"mean": float(gt.mean()), "max": float(gt.max()), "min": float(gt.min())},
+        "cog_over_budget": int(np.count_nonzero(np.asarray(cog_t) > FIELD_NS)),
+        "cog_rig_deadline": sum(r.result.get("failed") == "deadline" for r in cog_rig_recs),
+        "cog_rig_found_per_field": float(np.mean([sum(c is not None for c in
+                                                      r.result.get("centres", {}).values())
+                                                  for r in cog_rig_recs])),
+    }
+
+
+def _blob_extent(img: np.ndarray, r: float, c: float, d_rows: float, d_cols: float):
+    """Height (lines) and width (pixels) of the white blob nearest (r, c), or None if none."""
+    h, w = img.shape
+    r0, r1 = max(int(r - 2 * d_rows), 0), min(int(r + 2 * d_rows) + 2, h)
+    c0, c1 = max(int(c - 3 * d_cols), 0), min(int(c + 3 * d_cols) + 2, w)
+    win = img[r0:r1, c0:c1] != 0
+    if not win.any():
+        return None
+    rr, cc = np.nonzero(win)
+    dist = np.hypot((rr + r0 - r) / d_rows, (cc + c0 - c) / d_cols)
+    i = int(dist.argmin())
+    if dist[i] > 0.75:
+        return None
+    mask = np.zeros_like(win)
+    mask[rr[i], cc[i]] = True
+    while True:  # grow the component by 4-neighbour dilation inside the white pixels
+        grown = mask.copy()
+        grown[1:] |= mask[:-1]
+        grown[:-1] |= mask[1:]
+        grown[:, 1:] |= mask[:, :-1]
+        grown[:, :-1] |= mask[:, 1:]
+        grown &= win
+        if (grown == mask).all():
+            break
+        mask = grown
+    rr, cc = np.nonzero(mask)
+    return int(rr.max() - rr.min() + 1), int(cc.max() - cc.min() + 1)
+
+
+def roundness(rig: Rig, records: Sequence[FieldRecord], names: Sequence[str], d_rows: float,
+              d_cols: float, fields: Sequence[int]) -> dict[str, Any]:
+    """Shape of the stored images of ``names`` in ``fields``: extents in diameters.
+
+    Returns ``{"vanished": n, "images": n, "elong_mean", "elong_max"}`` where the
+    elongation of an image is max(h/d, w/d_px) / min(h/d, w/d_px) (1 for a round one,
+    up to about 1.2 from the pixels alone) and ``vanished`` counts visible markers
+    with no white image near their truth.
+    """
+    el, vanished, n = [], 0, 0
+    for k in fields:
+        img = rig.render(k)
+        for nm in names:
+            t = records[k].truth.get(nm)
+            if t is None:
+                continue
+            n += 1
+            ext = _blob_extent(img, t[0], t[1], d_rows, d_cols)
+            if ext is None:
+                vanished += 1
+                continue
+            a, b = ext[0] / d_rows, ext[1] / d_cols
+            el.append(max(a, b) / max(min(a, b), 1e-9))
+    return {"images": n, "vanished": vanished,
+            "elong_mean": float(np.mean(el)) if el else None,
+            "elong_max": float(np.max(el)) if el else None}
+
+
+def _min_distance_d(records, a: str, b: str, d_rows: float, d_cols: float) -> float:
+    """Smallest distance between the truths of markers ``a`` and ``b``, in marker diameters."""
+    best = math.inf
+    for r in records:
+        p, q = r.truth.get(a), r.truth.get(b)
+        if p is not None and q is not None:
+            best = min(best, math.hypot((p[0] - q[0]) / d_rows, (p[1] - q[1]) / d_cols))
+    return best
+
+
+def _new_image_fraction(exposure, fields: int) -> float:
+    """Fraction of fields whose exposure holds a flash (or instant) no earlier field held."""
+    seen: set = set()
+    new = 0
+    for k in range(1, fields + 1):
+        iv = tuple(exposure.intervals(k)[0])
+        if not iv or not set(iv) <= seen:
+            new += 1
+        seen.update(iv)
+    return new / fields
+
+
+def run(ctx: Context) -> list[Claim]:
+    """Film the gait under each exposure; compare chords and centre of gravity."""
+    seconds = ctx.pick(4.0, 1.0)
+    fields = int(round(seconds * 50))
+    scene = GaitScene(seed=ctx.seed)
+    plan = load_plan("gait6")
+    d_rows = plan.marker_diameter
+    d_cols = plan.diameter_px
+    ctx.scene["blur"] = {"scene": scene.params(), "fields": fields, "plan": plan.name,
+                         "exposures": {k: _exposure(k).params() for k, _ in EXPOSURES}}
+    ctx.say(f"  blur: {len(EXPOSURES)} exposures x {fields} fields")
+    try:
+        Strobe(50.0, sensor=Interline())
+        refused = None
+    except ValueError as exc:
+        refused = str(exc)
+    speeds = marker_speeds(scene, fields)
+    names = plan.markers
+    fast_idx = [names.index(nm) for nm in FAST]
+    fast_speed = speeds[:, fast_idx].max(axis=1)
+    n_fast = max(1, fields // 10)
+    fastest = [int(k) for k in np.argsort(fast_speed)[::-1][:n_fast]]
+    res: dict[str, dict] = {}
+    for key, _label in EXPOSURES:
+        exp = _exposure(key)
+        m = measure_exposure(scene, exp, fields, ctx.costs, seed=ctx.seed, plan=plan)
+        rig = Rig(scene, camera=Camera(exposure=exp), costs=ctx.costs, seed=ctx.seed)
+        m["round_fast"] = roundness(rig, m["records"], FAST, d_rows, d_cols, fastest)
+        m["new_image_fraction"] = _new_image_fraction(exp, fields)
+        res[key] = m
+    fig_err = _figure_errors(ctx, res, speeds, names)
+    fig_img = _figure_images(ctx, scene, fastest[0] if fastest else 0, plan)
+    data = {key: {
+        "chords": _strip(m["chords"]), "cog_untimed": _strip(m["cog"]),
+        "cog_on_rig": _strip(m["cog_rig"]),
+        "chords_fast": pooled(m["chords"], FAST), "chords_slow": pooled(m["chords"], SLOW),
+        "cog_fast": pooled(m["cog"], FAST), "cog_slow": pooled(m["cog"], SLOW),
+        "chord_time_ms": m["chord_time_ms"], "chord_failed_fields": m["chord_failed"],
+        "chord_overruns": m["chord_overruns"],
+        "cog_time_ms": m["cog_time_ms"], "cog_fields_over_budget": m["cog_over_budget"],
+        "cog_rig_deadline_fields": m["cog_rig_deadline"],
+        "cog_rig_found_per_field": m["cog_rig_found_per_field"],
+        "round_fast": m["round_fast"], "new_image_fraction": m["new_image_fraction"],
+        "heel_malleolus_min_d": _min_distance_d(m["records"], "heel", "malleolus", d_rows, d_cols),
+    } for key, m in res.items()}
+    return _claims(ctx, data, fields, refused, fig_err, fig_img, n_fast)
+
+
+def _claims(ctx, data, fields, refused, fig_err, fig_img, n_fast) -> list[Claim]:
+    il, sh = data["interline-40ms"], data["shutter-2ms"]
+    ft = data["frame-transfer-20ms"]
+    s25, s50, s50i = (data["strobe-25hz-interline"], data["strobe-50hz-frame-transfer"],
+                      data["strobe-50hz-interline"])
+    budget_ms = FIELD_NS / 1e6
+    claims = []
+    # 1. blur spoils the chord centre
+    a, b = il["chords_fast"], sh["chords_fast"]
+    spoils = (a["rms_px"] is not None and b["rms_px"] is not None
+              and a["rms_px"] >= 1.5 * b["rms_px"] and a["max_px"] >= b["max_px"] + 1.0)
+    lost = (1 - (a["found_rate"] or 0), 1 - (b["found_rate"] or 0))
+    claims.append(Claim(
+        id="blur-chord-centre",
+        claim="Centres computed from chords are wrong when the images blur at high speed.",
+        section="5 Discussion",
+        paper="errors occur in calculating the centres if the images blur at high speeds",
+        emulator=(f"foot markers, chord centre: rms {_fmt(a['rms_px'])} / max {_fmt(a['max_px'])} "
+                  f"(interline 40 ms) against {_fmt(b['rms_px'])} / {_fmt(b['max_px'])} "
+                  f"(2 ms shutter); slow markers {_fmt(il['chords_slow']['rms_px'])} / "
+                  f"{_fmt(il['chords_slow']['max_px'])}"),
+        status="reproduced" if spoils else "differs",
+        note=(f"{fields} fields of the gait scene, gait6 on the rig, errors against the camera's "
+              f"truth (the centre averaged over the exposure) in field units. Foot markers "
+              f"(heel, metatarsal): rms/max {_fmt(a['rms_px'])}/{_fmt(a['max_px'])} under the "
+              f"paper's interline sensor, {_fmt(ft['chords_fast']['rms_px'])}/"
+              f"{_fmt(ft['chords_fast']['max_px'])} with frame transfer (20 ms), "
+              f"{_fmt(b['rms_px'])}/{_fmt(b['max_px'])} with a 2 ms shutter. Blur also loses "
+              f"markers: {100 * lost[0]:.0f} % of the visible foot markers were not found "
+              f"(or taken for another marker) under the interline sensor against "
+              f"{100 * lost[1]:.0f} % with the shutter; a streak longer than about twice the "
+              f"diameter stays below the threshold everywhere and vanishes (the scene's "
+              f"markers are at level 1.0 on a 0.05 background, threshold 128/255). "
+              f"Misidentified finds (nearer another marker's truth; the plan's doing, not the "
+              f"centre's) are left out of the errors. Criterion: interline rms at least 1.5 "
+              f"times the shutter's and its maximum at least 1 unit larger."
+              + ("" if spoils else " Not met: the blur of this scene is too small to spoil "
+                                   "the chord centre by that much.")),
+        data={"interline": il["chords_fast"], "shutter": sh["chords_fast"],
+              "frame_transfer": ft["chords_fast"], "slow_interline": il["chords_slow"],
+              "per_exposure": data},
+        figures=tuple(f for f in (fig_err, fig_img) if f),
+    ))
+    # 2. the centre of gravity: better, but too slow
+    g = il["cog_fast"]
+    better = g["rms_px"] is not None and a["rms_px"] is not None and g["rms_px"] < a["rms_px"]
+    slow = il["cog_time_ms"]["min"] > budget_ms
+    claims.append(Claim(
+        id="blur-centre-of-gravity",
+        claim="The centre of gravity would be better under blur, but takes too much time.",
+        section="5 Discussion",
+        paper="calculating the centre of gravity would be a better alternative, but it takes "
+              "too much time",
+        emulator=(f"interline, foot markers: centre of gravity rms {_fmt(g['rms_px'])} / max "
+                  f"{_fmt(g['max_px'])} against chords {_fmt(a['rms_px'])} / {_fmt(a['max_px'])}; "
+                  f"it needs {il['cog_time_ms']['mean']:.1f} ms a field (min "
+                  f"{il['cog_time_ms']['min']:.1f}) against {budget_ms:g} ms"),
+        status="reproduced" if (better and slow) else "differs",
+        note=(f"The centre of gravity reads a box of 2*ceil(d)+1 lines by 2*ceil(d*aspect)+1 "
+              f"pixels around the first white point and charges `cog_pixel` "
+              f"({ctx.costs.cog_pixel_ns / 1e6:g} ms) for each. Its accuracy is measured on the "
+              f"same stored fields with the deadline taken away (the host's port and cost table "
+              f"on a framestore nothing overwrites); its time is what the host charged: mean "
+              f"{il['cog_time_ms']['mean']:.1f} ms, max {il['cog_time_ms']['max']:.1f} ms per "
+              f"field, {il['cog_fields_over_budget']} of {fields} fields over {budget_ms:g} ms. "
+              f"On the rig itself it reached the deadline in {il['cog_rig_deadline_fields']} of "
+              f"{fields} fields and found {il['cog_rig_found_per_field']:.1f} of 6 markers a "
+              f"field. Chords on the rig took {il['chord_time_ms']['mean']:.1f} ms (max "
+              f"{il['chord_time_ms']['max']:.1f}). Slow markers, centre of gravity: rms "
+              f"{_fmt(il['cog_slow']['rms_px'])}, chords {_fmt(il['chords_slow']['rms_px'])}. "
+              f"The box can hold part of a neighbouring marker (in this trace the heel came within "
+              f"{il['heel_malleolus_min_d']:.2f} marker diameters of the malleolus, centre to "
+              f"centre), which biases the centre of gravity; the paper "
+              f"does not say how its centre of gravity would have been confined."
+              + ("" if better else " The centre of gravity is not better here: its rms is not "
+                                   "below the chords'.")
+              + ("" if slow else " It is not too slow under this cost table: some fields fit.")),
+        data={"interline_cog_fast": g, "interline_chords_fast": a,
+              "cog_time_ms": il["cog_time_ms"], "budget_ms": budget_ms,
+              "cog_fields_over_budget": il["cog_fields_over_budget"],
+              "cog_rig_deadline_fields": il["cog_rig_deadline_fields"]},
+        figures=tuple(f for f in (fig_err,) if f),
+    ))
+    # 3. strobe or shutter keep the images round
+    rounds = {k: data[k]["round_fast"] for k in data}
+    sharp = [sh, s25, s50]
+    sharp_rms = [x["chords_fast"]["rms_px"] for x in sharp]
+    ok = (all(v is not None and v <= 1.2 * (sh["chords_slow"]["rms_px"] or 0) + 0.1 for v in sharp_rms)
+          and all((rounds[k]["elong_max"] or 99) < (rounds["interline-40ms"]["elong_max"] or 0)
+                  for k in ("shutter-2ms", "strobe-25hz-interline", "strobe-50hz-frame-transfer")))
+    claims.append(Claim(
+        id="blur-strobe-shutter",
+        claim="Stroboscopic exposure, or an electronic shutter, keeps the marker images round.",
+        section="5 Discussion",
+        paper="stroboscopic exposure preserves the circular images; a camera with an electronic "
+              "shutter is a more expensive solution",
+        emulator=(f"fastest foot images, worst elongation: interline "
+                  f"{_fmt(rounds['interline-40ms']['elong_max'])}, shutter "
+                  f"{_fmt(rounds['shutter-2ms']['elong_max'])}, strobe 25 Hz "
+                  f"{_fmt(rounds['strobe-25hz-interline']['elong_max'])}, strobe 50 Hz FT "
+                  f"{_fmt(rounds['strobe-50hz-frame-transfer']['elong_max'])}; foot rms "
+                  f"{', '.join(_fmt(v) for v in sharp_rms)}"),
+        status="reproduced" if ok else "differs",
+        note=(f"Elongation of an image: its white extent in diameters along the longer axis over "
+              f"the shorter (1 for a round image; pixels alone give up to about 1.2), on the "
+              f"{n_fast} fields where a foot marker moves fastest. Interline: mean "
+              f"{_fmt(rounds['interline-40ms']['elong_mean'])}, "
+              f"{rounds['interline-40ms']['vanished']} of {rounds['interline-40ms']['images']} "
+              f"images vanished; frame transfer: mean "
+              f"{_fmt(rounds['frame-transfer-20ms']['elong_mean'])}, "
+              f"{rounds['frame-transfer-20ms']['vanished']} vanished; shutter, strobes: "
+              f"{rounds['shutter-2ms']['vanished']}, {rounds['strobe-25hz-interline']['vanished']}, "
+              f"{rounds['strobe-50hz-frame-transfer']['vanished']} vanished. Foot-marker chord "
+              f"rms under the shutter and the strobes ({', '.join(_fmt(v) for v in sharp_rms)}) "
+              f"against {_fmt(sh['chords_slow']['rms_px'])} for the slow markers under the "
+              f"shutter: the fast markers are centred as well as the still ones. Criterion: each "
+              f"sharp exposure's foot rms within 1.2 x + 0.1 of the slow markers' and its worst "
+              f"elongation below the interline sensor's."),
+        data={"roundness_fastest_fields": rounds,
+              "foot_rms_sharp": dict(zip(("shutter-2ms", "strobe-25hz-interline",
+                                          "strobe-50hz-frame-transfer"), sharp_rms))},
+        figures=tuple(f for f in (fig_img,) if f),
+    ))
+    # 4. strobe rates
+    lim_il, lim_ft = max_strobe_hz(Interline()), max_strobe_hz(FrameTransfer())
+    rate_ok = (lim_il == 25 and lim_ft == 50 and refused is not None
+               and abs(s25["new_image_fraction"] - 0.5) < 0.05
+               and s50["new_image_fraction"] > 0.95)
+    d = s50i["chords_fast"]
+    claims.append(Claim(
+        id="blur-strobe-rate",
+        claim="An interline sensor (40 ms) allows strobing at 25 Hz only; a frame-transfer "
+              "sensor (20 ms) at 50 Hz.",
+        section="5 Discussion",
+        paper="interline sensor integrates 40 ms: maximum strobe rate 25 Hz; frame transfer "
+              "(20 ms): 50 Hz",
+        emulator=(f"limits {lim_il:g} Hz / {lim_ft:g} Hz; 50 Hz on the interline sensor "
+                  f"{'refused' if refused else 'accepted'}; new image in "
+                  f"{100 * s25['new_image_fraction']:.0f} % of the fields at 25 Hz (interline), "
+                  f"{100 * s50['new_image_fraction']:.0f} % at 50 Hz (frame transfer)"),
+        status="reproduced" if rate_ok else "differs",
+        note=(f"The camera refuses a 50 Hz strobe on the interline sensor: \"{refused}\". At "
+              f"25 Hz each flash lies in the 40 ms windows of two consecutive fields (one of "
+              f"each parity), so only every other field shows a new image and the sample rate "
+              f"is 25 Hz, not 50. Forced to 50 Hz (allow_multiple) every interline field holds "
+              f"two flashes 20 ms apart, a double image: chord centre on the foot markers rms "
+              f"{_fmt(d['rms_px'])} / max {_fmt(d['max_px'])} (found {_fmt(d['found_rate'])}) "
+              f"against {_fmt(s50['chords_fast']['rms_px'])} / "
+              f"{_fmt(s50['chords_fast']['max_px'])} at 50 Hz on frame transfer; the chords "
+              f"find one of the two images while the truth is their mean."),
+        data={"limit_interline_hz": lim_il, "limit_frame_transfer_hz": lim_ft,
+              "refused_message": refused,
+              "new_image_fraction": {k: data[k]["new_image_fraction"] for k in data},
+              "double_image_chords_fast": d, "frame_transfer_50hz_chords_fast": s50["chords_fast"]},
+    ))
+    return claims
+
+
+# -- figures ----------------------------------------------------------------------------------
+
+def _figure_errors(ctx, res, speeds, names) -> str | None:
+    import matplotlib
+    matplotlib.use("Agg")
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(9, 3.6), dpi=80)
+    ax = fig.add_subplot(1, 2, 1)
+    show = (("interline-40ms", "chords", "tab:red", "interline 40 ms, chords"),
+            ("interline-40ms", "cog", "tab:purple", "interline 40 ms, centre of gravity"),
+            ("shutter-2ms", "chords", "tab:blue", "shutter 2 ms, chords"))
+    for key, kind, colour, label in show:
+        st = res[key][kind]
+        xs, ys = [], []
+        for nm in names:
+            j = names.index(nm)
+            for f, e in zip(st[nm]["fields"], st[nm]["errors"]):
+                xs.append(speeds[f, j])
+                ys.append(e)
+        ax.plot(xs, ys, ".", color=colour, markersize=3, alpha=0.6, label=label)
+    ax.set_xlabel("marker speed (field units per 20 ms)")
+    ax.set_ylabel("centre error (field units)")
+    ax.legend(fontsize=7)
+    ax.set_title("error against speed", fontsize=9)
+    ax2 = fig.add_subplot(1, 2, 2)
+    keys = [k for k, _ in EXPOSURES]
+    x = np.arange(len(keys))
+    ch = [pooled(res[k]["chords"], FAST)["rms_px"] or 0 for k in keys]
+    cg = [pooled(res[k]["cog"], FAST)["rms_px"] or 0 for k in keys]
+    ax2.bar(x - 0.2, ch, 0.4, label="chords (rig)", color="tab:red")
+    ax2.bar(x + 0.2, cg, 0.4, label="centre of gravity (untimed)", color="tab:purple")
+    ax2.set_xticks(x)
+    ax2.set_xticklabels(["IL 40", "FT 20", "shut 2", "str 25 IL", "str 50 FT", "str 50 IL"],
+                        fontsize=7)
+    ax2.set_ylabel("rms error, heel + metatarsal")
+    ax2.legend(fontsize=7)
+    ax2.set_title("foot markers by exposure", fontsize=9)
+    fig.tight_layout()
+    name = "blur_errors.png"
+    path = ctx.figure_path(name, "Left: centre error of every found marker against its speed, for "
+                           "the chord centre and the centre of gravity under the paper's "
+                           "interline sensor and for the chord centre with a 2 ms shutter. Right: "
+                           "rms error of the two foot markers under each exposure (chords on the "
+                           "rig, centre of gravity given unlimited time).")
+    _save(fig, path)
+    return name
+
+
+def _figure_images(ctx, scene, k: int, plan: Plan) -> str | None:
+    import matplotlib
+    matplotlib.use("Agg")
+    from matplotlib.figure import Figure
+
+    names = plan.markers
+    fig = Figure(figsize=(10, 2.4), dpi=80)
+    for i, (key, label) in enumerate(EXPOSURES):
+        cam = Camera(exposure=_exposure(key))
+        rig = Rig(scene, camera=cam, costs=ctx.costs, seed=ctx.seed)
+        img = rig.render(k)
+        truth = cam.truth(scene, k)
+        t = truth.get("heel") or truth.get(names[-1])
+        ax = fig.add_subplot(1, len(EXPOSURES), i + 1)
+        if t is not None:
+            r0, c0 = int(t[0]) - 16, int(t[1]) - 36
+            r0, c0 = max(r0, 0), max(c0, 0)
+            crop = img[r0:r0 + 32, c0:c0 + 72]
+            ax.imshow(crop, cmap="gray", aspect=FIELD_ASPECT,
+                      interpolation="nearest", extent=(c0 - 0.5, c0 + crop.shape[1] - 0.5,
+                                                       r0 + crop.shape[0] - 0.5, r0 - 0.5))
+            for nm in names:
+                p = truth.get(nm)
+                if p is not None:
+                    ax.plot(p[1], p[0], "+", color="red", markersize=6)
+            ax.set_xlim(c0 - 0.5, c0 + crop.shape[1] - 0.5)
+            ax.set_ylim(r0 + crop.shape[0] - 0.5, r0 - 0.5)
+        ax.set_title(label, fontsize=7)
+        ax.set_xticks([])
+        ax.set_yticks([])
+    fig.tight_layout()
+    name = "blur_images.png"
+    path = ctx.figure_path(name, f"The stored (thresholded) images around the heel in field {k}, "
+                           f"where the foot moves fastest, under each exposure; red crosses are "
+                           f"the true centres. A field line is drawn {FIELD_ASPECT:g} pixels tall so "
+                           f"that the picture has its true proportions.")
+    _save(fig, path)
+    return name
+
+
+def _save(fig, path) -> None:
+    from vme_sim.files import atomic_path
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, format="png")

@@ -1,0 +1,147 @@
+"""Claim 7 (Discussion): errors in the synchronisation of camera and computer cost about a pixel.
+
+The camera's per-line jitter (:class:`vme_sim.camera.Camera` ``jitter_px``: each video line is
+shifted sideways by a normal offset of that standard deviation) is swept over 0, 0.5, 1 and 2
+pixels, and gait6 runs on the rig under the paper's interline camera.  The centre error of the
+chord centre (Fig. 3) is reported per sweep point, with the part due to the jitter separated
+from the rest (blur, pixels) in quadrature: ``added = sqrt(rms**2 - rms0**2)``.  The jitter at
+which the added error reaches one pixel is interpolated linearly between sweep points.
+
+The paper's "one pixel" is an estimate ("calculations are estimated to deviate one pixel"), not
+a measurement, and the paper gives no figure for the jitter of its rig: the emulator can say
+which jitter gives a one-pixel error, not whether the 1991 rig had it.
+
+References
+----------
+Keemink, Hoek van Dijke and Snijders (1991), section 5 (Discussion).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+from vme_sim.camera import Camera
+from vme_sim.rig import Rig
+from vme_sim.scene.gait import GaitScene
+
+from fir.plan import load_plan
+from fir.program import FirProgram
+
+from .blur import _save, _strip, centre_stats, pooled, run_records
+from .claims import Claim
+from .context import Context
+
+__all__ = ["TITLE", "run", "JITTERS_PX", "jitter_sweep", "jitter_for_error"]
+
+TITLE = "synchronisation jitter and the centre error (claim 7)"
+
+JITTERS_PX: tuple[float, ...] = (0.0, 0.5, 1.0, 2.0)
+"""Standard deviations of the per-line offset swept (pixels)."""
+
+
+def jitter_sweep(scene, fields: int, costs, jitters=JITTERS_PX, seed: int = 0,
+                 plan="gait6") -> dict[float, dict[str, Any]]:
+    """gait6 on the rig for each jitter; centre errors per marker and pooled.
+
+    Returns
+    -------
+    dict
+        ``{jitter_px: {"markers": centre_stats, "all": pooled over the plan's markers,
+        "failed": fields that failed}}``.
+    """
+    plan = load_plan(plan)
+    names = plan.markers
+    out = {}
+    for j in jitters:
+        if isinstance(j, bool) or not isinstance(j, (int, float)) or not math.isfinite(j) or j < 0:
+            raise ValueError(f"jitters must be finite numbers >= 0, got {j!r}")
+        rig = Rig(scene, camera=Camera(jitter_px=float(j)), costs=costs, seed=seed)
+        recs = run_records(rig, FirProgram(plan), fields)
+        st = centre_stats(((r.truth, r.result.get("centres", {})) for r in recs), names)
+        out[float(j)] = {"markers": st, "all": pooled(st, names),
+                         "failed": sum(bool(r.result.get("failed")) for r in recs)}
+    return out
+
+
+def jitter_for_error(jitters, added, target: float = 1.0) -> float | None:
+    """Jitter at which ``added`` (increasing with jitter) first reaches ``target``, linearly
+    interpolated; None if it never does within the sweep."""
+    for (j0, a0), (j1, a1) in zip(zip(jitters, added), zip(jitters[1:], added[1:])):
+        if a0 <= target <= a1 and a1 > a0:
+            return j0 + (target - a0) * (j1 - j0) / (a1 - a0)
+    return None
+
+
+def run(ctx: Context) -> list[Claim]:
+    """Sweep the jitter and report the centre error."""
+    fields = ctx.pick(200, 50)
+    scene = GaitScene(seed=ctx.seed)
+    ctx.scene["sync"] = {"scene": scene.params(), "fields": fields, "plan": "gait6",
+                         "camera": "interline 40 ms", "jitter_px": list(JITTERS_PX)}
+    sw = jitter_sweep(scene, fields, ctx.costs, seed=ctx.seed)
+    js = list(sw)
+    rms = [sw[j]["all"]["rms_px"] or 0.0 for j in js]
+    added = [math.sqrt(max(r * r - rms[0] * rms[0], 0.0)) for r in rms]
+    j1 = jitter_for_error(js, added, 1.0)
+    fig = _figure(ctx, sw, js, rms, added)
+    table = "; ".join(f"sigma {j:g} px: rms {r:.2f}, max {sw[j]['all']['max_px']:.2f}, added "
+                      f"{a:.2f}" for j, r, a in zip(js, rms, added))
+    ratio = [a / j for j, a in zip(js, added) if j > 0]
+    return [Claim(
+        id="sync-one-pixel",
+        claim="Errors in the synchronisation of camera and computer make the centres deviate "
+              "about one pixel.",
+        section="5 Discussion",
+        paper="calculations are estimated to deviate one pixel due to this error source "
+              "(an estimate; no jitter figure given)",
+        emulator=(f"added centre error = {', '.join(f'{a:.2f}' for a in added)} px for a per-line "
+                  f"jitter of {', '.join(f'{j:g}' for j in js)} px; one pixel at sigma "
+                  + (f"{j1:.2f} px" if j1 is not None else "beyond the sweep")),
+        status="not-testable",
+        note=(f"{fields} fields of the gait scene, gait6 on the rig under the interline camera, "
+              f"errors pooled over the six markers (right finds only) in field units: {table}. "
+              f"The error the jitter adds grows about linearly, "
+              f"{min(ratio):.2f}-{max(ratio):.2f} times the jitter's sigma: the chord centre's "
+              f"column is the midpoint of one line's chord, which the jitter shifts by that "
+              f"line's offset, and the first chord (through P) places the vertical scan. A "
+              f"centre error of one pixel therefore means a line jitter of about "
+              + (f"{j1:.2f} px rms." if j1 is not None else "more than the sweep's largest.")
+              + " The paper gives no figure for its rig's jitter and calls its one pixel an "
+                "estimate, so the emulator can confirm the order of magnitude only under an "
+                "assumed jitter; it cannot test the claim."),
+        data={"jitter_px": js, "rms_px": rms, "added_px": added,
+              "max_px": [sw[j]["all"]["max_px"] for j in js],
+              "found_rate": [sw[j]["all"]["found_rate"] for j in js],
+              "failed_fields": [sw[j]["failed"] for j in js],
+              "jitter_for_one_pixel": j1,
+              "per_marker": {str(j): _strip(sw[j]["markers"]) for j in js}},
+        figures=(fig,),
+    )]
+
+
+def _figure(ctx, sw, js, rms, added) -> str:
+    import matplotlib
+    matplotlib.use("Agg")
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(5.5, 3.6), dpi=80)
+    ax = fig.add_subplot(1, 1, 1)
+    ax.plot(js, rms, "o-", label="rms centre error (all markers)")
+    ax.plot(js, [sw[j]["all"]["max_px"] or 0 for j in js], "s--", label="max centre error")
+    ax.plot(js, added, "^-", label="added by the jitter (quadrature)")
+    ax.axhline(1.0, color="grey", linewidth=0.8, linestyle=":")
+    ax.text(js[0], 1.02, "paper's estimate: one pixel", fontsize=7, color="grey", va="bottom")
+    ax.set_xlabel("per-line jitter sigma (pixels)")
+    ax.set_ylabel("centre error (field units)")
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    name = "sync_jitter.png"
+    path = ctx.figure_path(name, "Chord-centre error of gait6 on the rig against the standard "
+                           "deviation of the camera's per-line synchronisation jitter; the "
+                           "dotted line is the paper's estimated one pixel. The triangles are the "
+                           "error the jitter adds to the jitter-free error, in quadrature.")
+    _save(fig, path)
+    return name
