@@ -33,6 +33,7 @@ EXPERIMENTS: tuple[str, ...] = (
     "capacity",
     "blur",
     "sync",
+    "interference",
 )
 """Experiment modules of :mod:`fir.reproduce`, in report order."""
 
