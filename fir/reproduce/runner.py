@@ -34,6 +34,7 @@ EXPERIMENTS: tuple[str, ...] = (
     "blur",
     "sync",
     "interference",
+    "tracking",
 )
 """Experiment modules of :mod:`fir.reproduce`, in report order."""
 
