@@ -30,11 +30,15 @@ __all__ = ["EXPERIMENTS", "reproduce"]
 
 EXPERIMENTS: tuple[str, ...] = (
     "budget",
+    "spacing",
     "capacity",
+    "matrices",
+    "rotation",
     "blur",
     "sync",
     "interference",
     "tracking",
+    "figures_rig",
 )
 """Experiment modules of :mod:`fir.reproduce`, in report order."""
 
