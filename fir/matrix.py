@@ -101,12 +101,20 @@ class Triangle:
         Matrix rows skipped at the apex: points closer to the apex (along the
         axis) than ``skip_rows * row_step`` field lines are left out, because
         the next marker is known to be at least that far away (Fig. 4).
+    max_distance : float or None
+        Points farther than this from the apex (straight-line distance, field
+        lines of physical size) are left out: the triangle stops before the
+        next marker along a chain when that marker is known to be farther from
+        the apex than the one searched for (its far corners are cut off; the
+        shape stays convex, a run of lattice points per row).  ``None``
+        (default): no limit.
     """
 
     length: float
     angle_deg: float
     direction_deg: float = 0.0
     skip_rows: int = 0
+    max_distance: float | None = None
 
     def __post_init__(self) -> None:
         _positive("length", self.length)
@@ -117,10 +125,14 @@ class Triangle:
         if isinstance(self.skip_rows, bool) or not isinstance(self.skip_rows, int) \
                 or self.skip_rows < 0:
             raise ValueError(f"skip_rows must be a whole number >= 0, got {self.skip_rows!r}")
+        if self.max_distance is not None:
+            _positive("max_distance", self.max_distance)
 
     def offsets(self, lattice: Lattice, aspect: float = FIELD_ASPECT):
         """Lattice points inside, raster order (rows, cols int64 arrays)."""
         reach = self.length / math.cos(math.radians(min(self.angle_deg, 179.0)) / 2)
+        if self.max_distance is not None:
+            reach = min(reach, self.max_distance)
         rows, cols = lattice.points(-reach, reach, -reach * aspect, reach * aspect)
         th = math.radians(self.direction_deg)
         x = cols / aspect
@@ -130,6 +142,8 @@ class Triangle:
         eps = 1e-9
         keep = ((axial >= self.skip_rows * lattice.row_step - eps) & (axial <= self.length + eps)
                 & (np.abs(lateral) <= axial * tan + eps))
+        if self.max_distance is not None:
+            keep &= rows ** 2 + x ** 2 <= self.max_distance ** 2 + eps
         return rows[keep], cols[keep]
 
 

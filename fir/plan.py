@@ -33,7 +33,8 @@ File format (all sizes in field lines and pixels; see :mod:`fir.matrix`)::
     [[matrix]]
     marker = "thigh"
     shape = "triangle"               # apex on the reference: length, angle,
-    length = 60                      # direction (deg, 0 = down), skip_rows
+    length = 60                      # direction (deg, 0 = down), skip_rows,
+                                     # max_distance (from the apex, optional)
     angle = 30
     anchor = "trochanter"            # reference = that marker's centre + offset
     offset = [0, 0]
@@ -79,7 +80,7 @@ _DEFAULTS: dict[str, Any] = {
 _SHAPE_KEYS: dict[str, dict[str, str]] = {
     "rectangle": {"height": "height", "width": "width"},
     "triangle": {"length": "length", "angle": "angle_deg", "direction": "direction_deg",
-                 "skip_rows": "skip_rows"},
+                 "skip_rows": "skip_rows", "max_distance": "max_distance"},
     "arc": {"inner_radius": "inner_radius", "outer_radius": "outer_radius",
             "start_angle": "start_deg", "end_angle": "end_deg"},
 }

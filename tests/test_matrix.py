@@ -81,3 +81,13 @@ def test_bad_shapes():
         Arc(50, 40, 0, 10)
     with pytest.raises(ValueError, match="order"):
         scan_order(np.zeros(1), np.zeros(1), "spiral")
+
+
+def test_triangle_max_distance_cuts_far_corners():
+    """max_distance drops exactly the triangle's points farther than it from the apex."""
+    full = build_matrix(Triangle(length=30, angle_deg=90), L5, "raster")
+    cut = build_matrix(Triangle(length=30, angle_deg=90, max_distance=25), L5, "raster")
+    near = {p for p in _set(full) if p[0] ** 2 + (p[1] / 1.125) ** 2 <= 25 ** 2 + 1e-9}
+    assert _set(cut) == near and len(near) < full.n_points
+    with pytest.raises(ValueError, match="max_distance"):
+        Triangle(10, 60, max_distance=0)
