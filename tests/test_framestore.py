@@ -70,12 +70,14 @@ def test_stable_fast_path_matches_the_general_read(field_of):
     fs = Framestore()
     for k in range(3):
         fs.write(k, field_of(k))
-    data, k = fs.stable(1, 1, field_start_ns(2), field_start_ns(3) - 1)
+    data, k, until = fs.stable(1, 1, field_start_ns(2), field_start_ns(3) - 1)
     assert k == 1 and data[0, 0] == 2
+    assert until == row_written_ns(3, 0)                       # field 3 not written yet
     assert fs.stable(0, 0, field_start_ns(2), field_start_ns(2) + 5_000_000) is None
-    data, k = fs.stable(0, 0, field_start_ns(2) - 1, field_start_ns(2) + LINE_NS)
-    assert k == 0 and data[5, 5] == 1
+    data, k, until = fs.stable(0, 0, field_start_ns(2) - 1, field_start_ns(2) + LINE_NS)
+    assert k == 0 and data[5, 5] == 1 and until == row_written_ns(2, 0)
     assert fs.stable(1, 1, 0, 10)[1] == -1                     # blank before field 1
+    assert fs.stable(1, 0, 0, 10**12)[2] > 10**12              # no field writes those lines
 
 
 def test_reads_outside_the_memory_are_bus_errors(field_of):

@@ -50,6 +50,9 @@ MEMORIES: int = 2
 _HISTORY = 3
 """Versions kept per memory at least; older ones are dropped once no read can see them."""
 
+_NEVER = 1 << 62
+"""A time after every run."""
+
 _BLANK = np.zeros((FIELD_ROWS, FIELD_COLS), np.uint8)
 _BLANK.setflags(write=False)
 
@@ -167,33 +170,38 @@ class Framestore:
                              f"kept (from {self._horizon[memory]} ns); reads must follow time")
 
     def stable(self, memory: int, parity: int, t_lo_ns: int, t_hi_ns: int
-               ) -> tuple[np.ndarray, int] | None:
+               ) -> tuple[np.ndarray, int, int] | None:
         """The lines of ``parity`` of ``memory`` if they do not change during [t_lo, t_hi].
 
-        Returns ``(data, field)``: ``data`` (FIELD_ROWS, FIELD_COLS) is what
-        every read of those lines sees at any time in the interval (field
-        row ``i`` is frame line ``2*i + parity``), ``field`` the field it
-        holds (-1 for a blank memory).  Returns None when a field is being
-        written during the interval (the reader must use :meth:`read_rows`).
-        This is the fast path of the host's reads; the arrays are read-only
-        by convention.
+        Returns ``(data, field, until_ns)``: ``data`` (FIELD_ROWS, FIELD_COLS)
+        is what every read of those lines sees at any time from ``t_lo_ns``
+        up to (not including) ``until_ns`` (field row ``i`` is frame line
+        ``2*i + parity``), ``field`` the field it holds (-1 for a blank
+        memory).  ``until_ns`` is the first time a newer field's row can
+        appear there, counting fields not written yet.  Returns None when a
+        field is being written during the interval (the reader must use
+        :meth:`read_rows`).  This is the fast path of the host's reads; the
+        arrays are read-only by convention.
         """
         self.ensure(t_hi_ns, t_lo_ns)
-        self._check_time(memory, t_lo_ns)
-        newer_start = None
+        if t_lo_ns < self._horizon[memory]:
+            self._check_time(memory, t_lo_ns)
+        # the first field not written yet that would land in these lines
+        j = self._next + ((parity - self._next) & 1)
+        until = row_written_ns(j, 0) if j % MEMORIES == memory else _NEVER
         for v in reversed(self._mem[memory]):
             if v.parity != parity:
                 continue
             if t_lo_ns >= v.done_ns:
-                if newer_start is None or t_hi_ns < newer_start:
-                    return v.data, v.field
+                if t_hi_ns < until:
+                    return v.data, v.field, until
                 return None
             if t_hi_ns < v.row0_ns:
-                newer_start = v.row0_ns
+                until = v.row0_ns
                 continue
             return None
-        if newer_start is None or t_hi_ns < newer_start:
-            return _BLANK, -1
+        if t_hi_ns < until:
+            return _BLANK, -1, until
         return None
 
     def read_rows(self, memory: int, parity: int, rows: np.ndarray, cols: np.ndarray,
@@ -223,8 +231,7 @@ class Framestore:
         t_hi = t0_ns + step_ns * max(n - 1, 0)
         st = self.stable(memory, parity, t0_ns, t_hi)
         if st is not None:
-            data, k = st
-            return data[rows, cols], k
+            return st[0][rows, cols], st[1]
         times = t0_ns + step_ns * np.arange(n, dtype=np.int64) if step_ns else None
         vals = np.zeros(n, np.uint8)
         seen = np.full(n, -1, np.int64)

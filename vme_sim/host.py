@@ -146,9 +146,9 @@ class HostPort:
         Clock time when the port was made.
     """
 
-    __slots__ = ("_fs", "_clock", "_cost", "_abandon", "_events", "memory", "parity", "field",
-                 "deadline_ns", "overrun", "counts", "reads", "torn_reads", "deadline_hit",
-                 "start_ns")
+    __slots__ = ("_fs", "_clock", "_cost", "_abandon", "_events", "_c_data", "_c_seen",
+                 "_c_from", "_c_until", "memory", "parity", "field", "deadline_ns", "overrun",
+                 "counts", "reads", "torn_reads", "deadline_hit", "start_ns")
 
     def __init__(self, host: Host, memory: int, parity: int, field: int, deadline_ns: int,
                  overrun: str, events: list | None) -> None:
@@ -167,6 +167,11 @@ class HostPort:
         self.torn_reads = 0
         self.deadline_hit = False
         self.start_ns = self._clock.now_ns
+        # the memory as it stands over [_c_from, _c_until): the fast path of reads
+        self._c_data = None
+        self._c_seen = -1
+        self._c_from = 0
+        self._c_until = 0
 
     # -- protocol ------------------------------------------------------------------
     @property
@@ -209,24 +214,34 @@ class HostPort:
                         f"{FIELD_COLS} memory")
 
     def _account(self, op: str, now: int, c: int, used: int, seen, field: int) -> None:
-        if used:
+        if c:
             self._clock.advance(used * c)
-            self.counts[op] += used
-            self.reads += used
-            if isinstance(seen, (int, np.integer)):
-                if seen > field:
-                    self.torn_reads += used
-            else:
-                self.torn_reads += int(np.count_nonzero(seen[:used] > field))
-            if self._events is not None:
-                self._events.append((now, c, used, op, field))
+        self.counts[op] += used
+        self.reads += used
+        if seen.__class__ is int:
+            if seen > field:
+                self.torn_reads += used
+        else:
+            self.torn_reads += int(np.count_nonzero(seen[:used] > field))
+        if self._events is not None:
+            self._events.append((now, c, used, op, field))
+
+    def _stable(self, t_lo: int, t_hi: int):
+        """(data, seen) if the field's lines do not change over [t_lo, t_hi], else None."""
+        if self._c_data is not None and self._c_from <= t_lo and t_hi < self._c_until:
+            return self._c_data, self._c_seen
+        st = self._fs.stable(self.memory, self.parity, t_lo, t_hi)
+        if st is None:
+            return None
+        self._c_data, self._c_seen, self._c_until = st
+        self._c_from = t_lo
+        return st[0], st[1]
 
     def _get(self, rows: np.ndarray, cols: np.ndarray, now: int, c: int):
         n = len(rows)
-        st = self._fs.stable(self.memory, self.parity, now, now + c * max(n - 1, 0))
+        st = self._stable(now, now + c * (n - 1 if n else 0))
         if st is not None:
-            data, k = st
-            return data[rows, cols], k
+            return st[0][rows, cols], st[1]
         return self._fs.read_rows(self.memory, self.parity, rows, cols, now, c)
 
     def scan(self, rows, cols, op: str = "probe") -> int:
@@ -279,25 +294,47 @@ class HostPort:
         the black one included.  Raises :class:`BusError` at the first read
         outside the memory, :class:`FieldDeadline` as :meth:`scan`.
         """
-        row, col, drow, dcol, limit = int(row), int(col), int(drow), int(dcol), int(limit)
         if limit < 0:
             raise ValueError(f"limit must be >= 0, got {limit!r}")
         if limit == 0:
             return 0
+        row, col, drow, dcol, limit = int(row), int(col), int(drow), int(dcol), int(limit)
         c = self._cost["pixel"]
         now = self._clock.now_ns
         m = limit
-        fit = self._fit(now, c)
-        if fit is not None and fit < m:
-            m = fit
-        inside = min(_steps_inside(row, drow, _H), _steps_inside(col, dcol, _W))
+        if self._abandon and c:
+            room = self.deadline_ns - now
+            fit = room // c if room > 0 else 0
+            if fit < m:
+                m = fit
+        # steps that stay inside the memory
+        if drow == 0:
+            inside = (1 << 62) if 0 <= row < _H else 0
+        elif drow > 0:
+            inside = (_H - 1 - row) // drow if 0 <= row + drow < _H else 0
+        else:
+            inside = row // -drow if 0 <= row + drow < _H else 0
+        if dcol == 0:
+            ic = (1 << 62) if 0 <= col < _W else 0
+        elif dcol > 0:
+            ic = (_W - 1 - col) // dcol if 0 <= col + dcol < _W else 0
+        else:
+            ic = col // -dcol if 0 <= col + dcol < _W else 0
+        if ic < inside:
+            inside = ic
         bus = inside < m
         if bus:
             m = inside
         if m:
-            st = self._fs.stable(self.memory, self.parity, now, now + c * (m - 1))
+            t_hi = now + c * (m - 1)
+            if self._c_data is not None and self._c_from <= now and t_hi < self._c_until:
+                data, seen = self._c_data, self._c_seen
+                st = True
+            else:
+                st = self._stable(now, t_hi)
+                if st is not None:
+                    data, seen = st
             if st is not None:
-                data, seen = st
                 if drow == 0:
                     stop = col + dcol * (m + 1)
                     vals = data[row, col + dcol:(stop if stop >= 0 else None):dcol]
@@ -311,11 +348,21 @@ class HostPort:
                 i = np.arange(1, m + 1)
                 vals, seen = self._fs.read_rows(self.memory, self.parity, row + drow * i,
                                                 col + dcol * i, now, c)
-            j = int(vals.argmin())
-            if not vals[j]:
-                self._account("pixel", now, c, j + 1, seen, self.field)
+            j = vals.tobytes().find(b"\x00")
+            used = m if j < 0 else j + 1
+            if c:
+                self._clock.advance(used * c)
+            self.counts["pixel"] += used
+            self.reads += used
+            if seen.__class__ is int:
+                if seen > self.field:
+                    self.torn_reads += used
+            else:
+                self.torn_reads += int(np.count_nonzero(seen[:used] > self.field))
+            if self._events is not None:
+                self._events.append((now, c, used, "pixel", self.field))
+            if j >= 0:
                 return j
-            self._account("pixel", now, c, m, seen, self.field)
         if m == limit:
             return limit
         if bus:
@@ -379,16 +426,3 @@ class HostPort:
                 self._events.append((now, c, done, op, self.field))
         if done < count:
             raise self._deadline(op, done)
-
-
-def _steps_inside(x: int, d: int, size: int) -> int:
-    """How many steps i = 1, 2, ... keep ``x + i*d`` inside 0..size-1 (a large number if all)."""
-    if d == 0:
-        return 1 << 62 if 0 <= x < size else 0
-    if d > 0:
-        if x + d < 0 or x + d >= size:
-            return 0
-        return (size - 1 - x) // d
-    if x + d >= size or x + d < 0:
-        return 0
-    return x // (-d)
