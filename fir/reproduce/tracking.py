@@ -43,6 +43,7 @@ from fir.check import check_plan
 from fir.matrix import Rectangle, build_matrix
 from fir.plan import Plan, load_plan
 from fir.program import FirProgram
+from fir.strategies import full_picture_matrix
 
 from .blur import _save, run_records
 from .claims import Claim
@@ -205,7 +206,13 @@ def run(ctx: Context) -> list[Claim]:
               f"{wr['fields_after']} fields after it reappeared (with gait6's own rectangle and "
               f"{ppf_own} points: recoveries {orc['recoveries']}, wrong in "
               f"{orc['wrong_after']}). Recovery trades getting stuck for latching on to the "
-              f"wrong marker; fir's recovery scan does not check which marker it found."),
+              f"wrong marker; fir's recovery scan does not check which marker it found. "
+              f"Without recovery the first acquisition is a scan of the whole picture "
+              f"({len(full_picture_matrix(base_plan)[0])} points of the first matrix's lattice) "
+              f"that the deadline stops after one field's budget and that "
+              f"starts again from the top in the next field, so it finds only a first marker in "
+              f"the top rows of the picture: here the trochanter, found in field "
+              f"{wn['states'].find('R')}."),
         data={"hidden_fields": [h0, h1], "reappear_field": reappear,
               "window": {"half_rows": half_r, "half_cols": half_c,
                          "max_step_rows": drow, "max_step_cols": dcol},
