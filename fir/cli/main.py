@@ -19,6 +19,7 @@ COMMANDS: tuple[str, ...] = (
     "gait",
     "importcmd",
     "plan",
+    "render",
 )
 
 
