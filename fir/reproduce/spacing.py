@@ -153,14 +153,19 @@ def continuous_miss_fraction(kind: str, spacing: float, n: int, rng: np.random.G
     return float(np.mean(best > 0.25))
 
 
-def guarantee_limit(kind: str, lo: float = 0.3, hi: float = 1.2, step: float = 0.0005) -> float:
-    """Smallest nominal spacing (to ``step``) at which fir's lattice of ``kind`` loses the guarantee.
+def guarantee_limit(kind: str, lo: float = 0.3, hi: float = 1.2) -> float:
+    """Smallest nominal spacing at which fir's lattice of ``kind`` loses the guarantee.
 
-    Scans nominal spacings upwards from ``lo``; returns ``hi`` if none fails.
+    A lattice's whole-pixel steps change only where ``spacing * d`` (or ``spacing * d *
+    sqrt(3)/2`` for the hexagonal rows) crosses a whole number, so only those spacings in
+    ``[lo, hi)`` are tried, in increasing order; returns ``hi`` if none fails.
     """
-    for s in np.arange(lo, hi, step):
+    scales = (D_ROWS, D_COLS, D_ROWS * math.sqrt(3) / 2)
+    cands = sorted({k / sc for sc in scales for k in range(1, int(hi * sc) + 2)
+                    if lo <= k / sc < hi} | {lo})
+    for s in cands:
         if not _lattice(kind, float(s)).guarantees(D_ROWS):
-            return round(float(s), 4)
+            return round(float(s), 5)
     return hi
 
 
