@@ -664,7 +664,11 @@ def run(ctx: Context) -> list[Claim]:
               f"reads below the memory -> {demo['failed_without'] or 'no failure'!s} after "
               f"{_ms(demo['elapsed_without_ns'])}, markers kept "
               f"{', '.join(demo['found_without']) or 'none'}; with checks the field completes "
-              f"({_ms(demo['elapsed_with_ns'])}, found {', '.join(demo['found_with'])})."),
+              f"({_ms(demo['elapsed_with_ns'])}, found {', '.join(demo['found_with'])})."
+              + ("" if added > 0 else " With this cost table a boundary check costs no time, so "
+                 "the checks add nothing and the paper's 'extra time' does not appear.")
+              + ("" if shown else " The shifted field did not end in a bus error without the "
+                 "checks, or failed with them; see data.")),
         data={k: v for k, v in bc.items() if k != "plans"} | {"added_worst_ns": added,
                                                                "edge_demo": demo}))
 
