@@ -312,7 +312,7 @@ def roundness(rig: Rig, records: Sequence[FieldRecord], names: Sequence[str], d_
     up to about 1.2 from the pixels alone) and ``vanished`` counts visible markers
     with no white image near their truth.
     """
-    el, vanished, n = [], 0, 0
+    el, vanished, n, wmax, hmax = [], 0, 0, 0, 0
     for k in fields:
         img = rig.render(k)
         for nm in names:
@@ -324,9 +324,10 @@ def roundness(rig: Rig, records: Sequence[FieldRecord], names: Sequence[str], d_
             if ext is None:
                 vanished += 1
                 continue
+            hmax, wmax = max(hmax, ext[0]), max(wmax, ext[1])
             a, b = ext[0] / d_rows, ext[1] / d_cols
             el.append(max(a, b) / max(min(a, b), 1e-9))
-    return {"images": n, "vanished": vanished,
+    return {"images": n, "vanished": vanished, "max_height_lines": hmax, "max_width_px": wmax,
             "elong_mean": float(np.mean(el)) if el else None,
             "elong_max": float(np.max(el)) if el else None}
 
@@ -339,6 +340,28 @@ def _min_distance_d(records, a: str, b: str, d_rows: float, d_cols: float) -> fl
         if p is not None and q is not None:
             best = min(best, math.hypot((p[0] - q[0]) / d_rows, (p[1] - q[1]) / d_cols))
     return best
+
+
+ISOLATED_D = 2.5
+"""A marker counts as isolated in a field when no other marker's truth lies within this many
+diameters (per axis): the centre-of-gravity box (up to about 1.5 diameters from the centre)
+and the other marker's image (half a diameter) cannot then meet."""
+
+
+def _isolated(stats: dict, records, names, d_rows: float, d_cols: float) -> dict[str, Any]:
+    """:func:`pooled` over the finds of ``names`` in fields where the marker is isolated."""
+    errs = []
+    for nm in names:
+        for f, e in zip(stats[nm]["fields"], stats[nm]["errors"]):
+            t = records[f].truth
+            p = t[nm]
+            if all(q is None or o == nm or math.hypot((p[0] - q[0]) / d_rows,
+                                                      (p[1] - q[1]) / d_cols) >= ISOLATED_D
+                   for o, q in t.items()):
+                errs.append(e)
+    e = np.asarray(errs)
+    return {"rms_px": float(np.sqrt(np.mean(e * e))) if e.size else None,
+            "max_px": float(e.max()) if e.size else None, "n": int(e.size)}
 
 
 def _new_image_fraction(exposure, fields: int) -> float:
@@ -397,11 +420,14 @@ def run(ctx: Context) -> list[Claim]:
         "cog_rig_found_per_field": m["cog_rig_found_per_field"],
         "round_fast": m["round_fast"], "new_image_fraction": m["new_image_fraction"],
         "heel_malleolus_min_d": _min_distance_d(m["records"], "heel", "malleolus", d_rows, d_cols),
+        "cog_fast_isolated": _isolated(m["cog"], m["records"], FAST, d_rows, d_cols),
+        "chords_fast_isolated": _isolated(m["chords"], m["records"], FAST, d_rows, d_cols),
     } for key, m in res.items()}
-    return _claims(ctx, data, fields, refused, fig_err, fig_img, n_fast)
+    return _claims(ctx, data, fields, refused, fig_err, fig_img, n_fast, d_rows, d_cols)
 
 
-def _claims(ctx, data, fields, refused, fig_err, fig_img, n_fast) -> list[Claim]:
+def _claims(ctx, data, fields, refused, fig_err, fig_img, n_fast, d_rows: float = 10.24,
+            d_cols: float = 11.52) -> list[Claim]:
     il, sh = data["interline-40ms"], data["shutter-2ms"]
     ft = data["frame-transfer-20ms"]
     s25, s50, s50i = (data["strobe-25hz-interline"], data["strobe-50hz-frame-transfer"],
@@ -471,17 +497,34 @@ def _claims(ctx, data, fields, refused, fig_err, fig_img, n_fast) -> list[Claim]
               f"field. Chords on the rig took {il['chord_time_ms']['mean']:.1f} ms (max "
               f"{il['chord_time_ms']['max']:.1f}). Slow markers, centre of gravity: rms "
               f"{_fmt(il['cog_slow']['rms_px'])}, chords {_fmt(il['chords_slow']['rms_px'])}. "
-              f"The box can hold part of a neighbouring marker (in this trace the heel came within "
-              f"{il['heel_malleolus_min_d']:.2f} marker diameters of the malleolus, centre to "
-              f"centre), which biases the centre of gravity; the paper "
-              f"does not say how its centre of gravity would have been confined."
+              f"The box reaches up to about 1.5 diameters from a marker's centre (P can lie anywhere "
+              f"in the marker), and in this trace the heel came within "
+              f"{il['heel_malleolus_min_d']:.2f} diameters of the malleolus, centre to centre, "
+              f"so part of a neighbour's image can fall in the box and pull the centre of "
+              f"gravity towards it. On the foot finds with no other marker within "
+              f"{ISOLATED_D:g} diameters the centre of gravity has rms "
+              f"{_fmt(il['cog_fast_isolated']['rms_px'])} / max "
+              f"{_fmt(il['cog_fast_isolated']['max_px'])} (n = {il['cog_fast_isolated']['n']}) "
+              f"against the chords' {_fmt(il['chords_fast_isolated']['rms_px'])} / "
+              f"{_fmt(il['chords_fast_isolated']['max_px'])} (n = "
+              f"{il['chords_fast_isolated']['n']}): the larger cause is the box itself. It holds a "
+              f"round marker whatever point of it P is (+-{math.ceil(d_rows)} lines, "
+              f"+-{math.ceil(d_cols)} pixels), but a streak is longer - up to "
+              f"{il['round_fast']['max_width_px']} pixels wide and "
+              f"{il['round_fast']['max_height_lines']} lines tall among the fastest foot images "
+              f"here - and P, the first matrix point to hit it, often lies near one end, so the "
+              f"box cuts the streak off and pulls the centre of gravity towards P. The paper "
+              f"does not say over which pixels its centre of gravity would be taken; one over the "
+              f"whole blurred image would need a larger box and more time still."
               + ("" if better else " The centre of gravity is not better here: its rms is not "
                                    "below the chords'.")
               + ("" if slow else " It is not too slow under this cost table: some fields fit.")),
         data={"interline_cog_fast": g, "interline_chords_fast": a,
               "cog_time_ms": il["cog_time_ms"], "budget_ms": budget_ms,
               "cog_fields_over_budget": il["cog_fields_over_budget"],
-              "cog_rig_deadline_fields": il["cog_rig_deadline_fields"]},
+              "cog_rig_deadline_fields": il["cog_rig_deadline_fields"],
+              "cog_fast_isolated": il["cog_fast_isolated"],
+              "chords_fast_isolated": il["chords_fast_isolated"]},
         figures=tuple(f for f in (fig_err,) if f),
     ))
     # 3. strobe or shutter keep the images round
