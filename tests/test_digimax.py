@@ -99,3 +99,19 @@ def test_digitise_applies_the_lut_to_patches_only():
     assert np.count_nonzero(f) == 256 * 384 - 2
     dark = AnalogField(0, 0, 0.1, ((0, 0, lev),), None, {})
     assert np.count_nonzero(Digimax().digitise(dark)) == 2
+
+
+@pytest.mark.parametrize("t", [0, 1, 77, 128, 255, 256])
+def test_threshold_shortcut_equals_the_table(t):
+    """Applying a threshold table as a comparison gives exactly lut[adc(level)]."""
+    rng = np.random.default_rng(t)
+    lev = rng.uniform(-0.2, 1.3, (3, 9, 11)).astype(np.float32)
+    lev[0, 0, :6] = (np.array([t - 1, t, t + 1, 0, 255, 256]) - 0.5) / 255   # the edges
+    places = tuple((j, 20 * j, 30, 9, 11) for j in range(3))
+    patches = tuple((20 * j, 30, lev[j]) for j in range(3))
+    a = AnalogField(0, 0, 0.1, patches, None, {}, (lev, places, ()))
+    got = Digimax(threshold=t).digitise(a)
+    lut = threshold_lut(t)
+    for j in range(3):
+        assert np.array_equal(got[20 * j:20 * j + 9, 30:41], lut[adc(lev[j])])
+    assert np.array_equal(Digimax(lut=lut.astype(int)).digitise(a), got)

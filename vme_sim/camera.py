@@ -451,26 +451,33 @@ def _concat(a: Blobs, b: Blobs) -> Blobs:
 
 
 def _truth(mk: Blobs, i0, i1, w, parity: int) -> dict[str, list[float] | None]:
-    """Time-averaged centres (field coordinates) of the markers over the pieces."""
+    """Time-averaged centres (field coordinates) of the markers over the pieces.
+
+    A piece's mean position is the mean of its ends (linear motion), so the
+    average is a weighted sum of the sampled instants.
+    """
     names = tuple(mk.names)
     if not names or len(i0) == 0:
         return {name: None for name in names}
     vis = mk.visible
     if vis.all():
-        # a piece's mean position is the mean of its ends (linear motion)
-        tot = float(w.sum())
-        row = (w @ (mk.row[i0] + mk.row[i1])) * (0.5 / tot)
-        col = (w @ (mk.col[i0] + mk.col[i1])) * (0.5 / tot)
-        return {name: [round((r - parity) * 0.5, 4), round(c, 4)]
-                for name, r, c in zip(names, row.tolist(), col.tolist())}
+        wi = np.zeros(mk.row.shape[0])
+        half = w * (0.5 / w.sum())
+        wi[i0] += half
+        wi[i1] += half
+        rows = np.round((wi @ mk.row - parity) * 0.5, 4).tolist()
+        cols = np.round(wi @ mk.col, 4).tolist()
+        return {name: [r, c] for name, r, c in zip(names, rows, cols)}
     vis = np.asarray(vis, bool)
     ww = w[:, None] * (vis[i0] & vis[i1])
     tot = ww.sum(axis=0)
     safe = np.where(tot > 0, tot, 1.0)
     row = (((mk.row[i0] + mk.row[i1]) * 0.5) * ww).sum(axis=0) / safe
     col = (((mk.col[i0] + mk.col[i1]) * 0.5) * ww).sum(axis=0) / safe
-    return {name: ([round((r - parity) * 0.5, 4), round(c, 4)] if tt > 0 else None)
-            for name, r, c, tt in zip(names, row.tolist(), col.tolist(), tot.tolist())}
+    rows = np.round((row - parity) * 0.5, 4).tolist()
+    cols = np.round(col, 4).tolist()
+    return {name: ([r, c] if tt > 0 else None)
+            for name, r, c, tt in zip(names, rows, cols, tot.tolist())}
 
 
 def _render(b: Blobs, i0, i1, w, parity: int, jitter, background: float) -> tuple[list, tuple | None]:

@@ -142,6 +142,12 @@ class Digimax:
             self._lut = check_lut(lut)
             self._threshold = None
         self._lut.setflags(write=False)
+        # a two-level table 0.. / 255.. with its step inside 1..255 is applied as a comparison:
+        # floor(clip(x*255 + 0.5, 0, 255)) >= t  <=>  x*255 + 0.5 >= t  for 1 <= t <= 255
+        nz = np.flatnonzero(self._lut)
+        self._step: int | None = None
+        if len(nz) and 1 <= nz[0] <= 255 and (self._lut[nz[0]:] == 255).all():
+            self._step = int(nz[0])
 
     @property
     def lut(self) -> np.ndarray:
@@ -167,7 +173,12 @@ class Digimax:
         patches = analog.patches
         if analog.stack is not None:
             levels, places, patches = analog.stack
-            conv = lut[adc(levels)]
+            if self._step is not None:
+                x = np.multiply(levels, 255.0, dtype=np.float64)
+                x += 0.5
+                conv = np.greater_equal(x, self._step).view(np.uint8) * np.uint8(255)
+            else:
+                conv = lut[adc(levels)]
             for j, r0, c0, h, w in places:
                 out[r0:r0 + h, c0:c0 + w] = conv[j, :h, :w]
         for r0, c0, lev in patches:
