@@ -82,7 +82,8 @@ def failure_reason(exc: BaseException) -> str:
     """The ``failed`` text for a port error: ``"deadline"`` or ``"bus error: <message>"``."""
     if isinstance(exc, TimeoutError):
         return "deadline"
-    return f"bus error: {exc}"
+    text = str(exc)
+    return text if text.lower().startswith("bus error") else f"bus error: {text}"
 
 
 class _Ctx:
