@@ -1,0 +1,229 @@
+"""Tests of ``fir-rig render``, the recording port and the field drawing."""
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import fir.cli.render as render_cli
+from fir.cli.main import main
+from fir.port import ArrayPort, OffPicture
+from fir.program import FirProgram
+from fir.render import RecordingPort, draw_field, probe_groups
+from vme_sim.rig import Rig
+from vme_sim.scene.trace import TraceScene
+
+REPO = Path(__file__).resolve().parents[1]
+TRACE = REPO / "traces" / "gait_seed0.npz"
+PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
+
+
+@pytest.fixture(scope="module")
+def scene():
+    """The committed undisturbed gait trace, played back."""
+    return TraceScene(TRACE)
+
+
+def _run(scene, strategy, fields, wrap):
+    program = FirProgram("gait6", strategy, points_per_field=40 if strategy == "tracking" else None)
+    kept = {}
+
+    def prog(port, info):
+        if not wrap:
+            return program(port, info)
+        rp = RecordingPort(port)
+        kept[info.index] = rp
+        return program(rp, info)
+
+    events = []
+    recs = [r.to_json() for r in Rig(scene).run(prog, fields, events=events)]
+    return recs, events, kept, program
+
+
+@pytest.mark.parametrize("strategy", ["plan", "systematic", "tracking"])
+def test_recording_changes_nothing(scene, strategy):
+    """With the recording port the records (results, counts, times) and every charge are identical."""
+    plain, ev_plain, _, _ = _run(scene, strategy, 30, wrap=False)
+    recorded, ev_rec, kept, _ = _run(scene, strategy, 30, wrap=True)
+    assert recorded == plain
+    assert ev_rec == ev_plain
+    # and the recording holds exactly the probes the host charged, deadlines included
+    for rec in recorded:
+        assert len(kept[rec["field"]].probe_points()) == rec["probes"]
+    if strategy == "systematic":   # a whole-picture scan cannot fit: the deadline cuts it
+        assert all(r["result"]["failed"] == "deadline" for r in recorded)
+
+
+def test_recorded_probes_are_the_stored_pixels(scene):
+    """Every scan stops at a white stored pixel and reads only black ones before it."""
+    rig = Rig(scene)
+    recs, _, kept, program = _run(scene, "plan", 12, wrap=True)
+    hits = 0
+    for rec in recs:
+        img = rig.render(rec["field"])
+        for s in kept[rec["field"]].scans:
+            vals = img[s.rows, s.cols] != 0
+            assert not vals[:-1].any()
+            assert bool(vals[-1]) == s.hit if len(vals) else not s.hit
+            hits += s.hit
+    assert hits > 12 * 4
+
+
+def test_probe_groups_follow_the_matrices(scene):
+    """Probes are cut into the plan's matrices with the program's per-marker counts."""
+    recs, _, kept, program = _run(scene, "plan", 10, wrap=True)
+    for rec in recs:
+        g = probe_groups(kept[rec["field"]].probe_points(), program.plan, rec["result"])
+        assert "other" not in g
+        assert sum(len(v) for v in g.values()) == rec["probes"]
+        m = rec["result"]["markers"]
+        for name in ("trochanter", "thigh", "shank", "malleolus"):
+            assert len(g.get(name, ())) == m[name]["probes"]
+        assert len(g.get("foot", ())) == m["heel"]["probes"] + m["metatarsal"]["probes"]
+    assert list(probe_groups(np.zeros((3, 2)), None, None)) == ["probes"]
+
+
+def test_recording_port_on_an_array():
+    """On an ArrayPort: a scan cut by a read outside is recorded up to the fault; runs and reads too."""
+    img = np.zeros((20, 20), np.uint8)
+    img[10, 10:13] = 255
+    p = RecordingPort(ArrayPort(img))
+    assert p.scan([1, 10], [1, 10]) == 1
+    with pytest.raises(OffPicture):
+        p.scan([2, 3, 25, 4], [2, 3, 3, 4])
+    assert p.probe_points().tolist() == [[1, 1], [10, 10], [2, 2], [3, 3]]
+    assert p.hit_points().tolist() == [[10, 10]]
+    assert p.run(10, 10, 0, 1, 5) == 2 and p.counts["pixel"] == 3
+    assert p.chord_pixels().tolist() == [[10, 11], [10, 12], [10, 13]]
+    p.read([10, 0], [10, 0], op="cog_pixel")
+    assert p.point_reads[0][0] == "cog_pixel" and p.reads == 4 + 3 + 2
+    assert p.shape == (20, 20)
+    with pytest.raises(TypeError, match="PixelPort"):
+        RecordingPort(object())
+
+
+def test_draw_field_geometry_and_misses():
+    """A field line covers two frame lines, the picture keeps its 4:3 aspect, misses are reported."""
+    from matplotlib.figure import Figure
+    fig = Figure()
+    ax = fig.add_subplot()
+    img = np.zeros((256, 384), np.uint8)
+    info = draw_field(ax, img, 1, probes={"a": [[5, 6], [7, 8]], "b": np.zeros((0, 2))},
+                      centres={"m0": None, "m1": (100.0, 50.0), "m2": (10.0, 10.0)},
+                      truth={"m0": (20.0, 30.0), "m1": (100.5, 50.0), "m2": (40.0, 10.0),
+                             "m3": (1.0, 1.0)},
+                      title="t", wrong_rows=5.0)
+    assert info == {"missed": ["m0"], "wrong": ["m2"], "probes": 2}
+    assert ax.get_ylim() == (512.0, 0.0) and ax.get_aspect() == pytest.approx(0.5625)
+    line = ax.get_lines()[0]
+    assert line.get_ydata().tolist() == [11.0, 15.0]    # 2 * row + parity
+    with pytest.raises(ValueError, match="parity"):
+        draw_field(ax, img, 2)
+    with pytest.raises(ValueError, match="shape"):
+        draw_field(ax, img, 0, probes=np.zeros((3, 3)))
+
+
+def test_render_pngs(tmp_path, capsys):
+    """One PNG a field, named by field number, written into the folder; a rerun replaces it."""
+    out = tmp_path / "frames"
+    assert main(["render", "--trace", str(TRACE), "--plan", "gait6", "--fields", "10:13",
+                 "--out", str(out)]) == 0
+    names = sorted(p.name for p in out.iterdir())
+    assert names == ["field_00010.png", "field_00011.png", "field_00012.png"]
+    assert all((out / n).read_bytes()[:8] == PNG_MAGIC for n in names)
+    from PIL import Image
+    with Image.open(out / names[0]) as im:
+        assert im.size == (575, 385)
+    assert "wrote 3 PNG files" in capsys.readouterr().out
+    assert main(["render", "--trace", str(TRACE), "--fields", "7", "--out", str(out)]) == 0
+    assert sorted(p.name for p in out.iterdir()) == ["field_00007.png"]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["frames"]
+
+
+def test_render_gif(tmp_path, capsys):
+    """A GIF holds one frame a field at the asked rate."""
+    out = tmp_path / "walk.gif"
+    assert main(["render", "--trace", str(TRACE), "--plan", "gait6", "--strategy", "tracking",
+                 "--fields", "3:7", "--fps", "25", "--out", str(out)]) == 0
+    assert out.read_bytes()[:6] == b"GIF89a"
+    from PIL import Image
+    with Image.open(out) as im:
+        assert im.n_frames == 4 and im.info["duration"] == 40
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["walk.gif"]
+    capsys.readouterr()
+
+
+def _bad(argv, capsys):
+    try:
+        rc = main(["render", *argv])
+    except SystemExit as e:
+        rc = e.code
+    err = capsys.readouterr().err
+    return rc, err
+
+
+@pytest.mark.parametrize("argv,match", [
+    (["--trace", "nope.npz"], "no such trace file"),
+    (["--trace", "CORRUPT"], "not a readable trace"),
+    (["--fields", "5:3"], "B must be greater than A"),
+    (["--fields", "x"], "whole field numbers"),
+    (["--fields", "0:999"], "the trace has 200 fields"),
+    (["--fields=-2:3"], "negative"),
+    (["--plan", "gait7"], "no such file or built-in plan"),
+    (["--strategy", "tracking"], "--strategy needs --plan"),
+    (["--plan", "gait6", "--points-per-field", "30"], "applies to --strategy tracking"),
+    (["--cost", "probe=x"], "--cost"),
+    (["--exposure", "shutter:99"], "shutter time"),
+    (["--fps", "60"], "at most 50"),
+    (["--scale", "0"], "greater than zero"),
+    (["--out", "NOFOLDER/x.gif"], "does not exist"),
+    (["--out", "NOFOLDER/frames"], "does not exist"),
+    (["--out", "OTHER"], "holds other files"),
+    (["--out", "x.png"], "give an animated .gif or a folder"),
+])
+def test_render_bad_input(tmp_path, capsys, argv, match):
+    """Bad input: one line on stderr, exit 2, nothing written."""
+    corrupt = tmp_path / "corrupt.npz"
+    corrupt.write_bytes(b"PK\x03\x04 not really a zip")
+    other = tmp_path / "other"
+    other.mkdir()
+    (other / "notes.txt").write_text("mine")
+    subs = {"CORRUPT": str(corrupt), "NOFOLDER": str(tmp_path / "no"), "OTHER": str(other),
+            "x.png": str(tmp_path / "x.png")}
+    argv = [subs.get(a, a.replace("NOFOLDER", str(tmp_path / "no"))) for a in argv]
+    if "--trace" not in argv:
+        argv = ["--trace", str(TRACE), *argv]
+    if "--out" not in argv:
+        argv = [*argv, "--out", str(tmp_path / "out.gif")]
+    rc, err = _bad(argv, capsys)
+    assert rc == 2 and match in err and err.count("\n") == 1 and "Traceback" not in err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["corrupt.npz", "other"]
+    assert [p.name for p in other.iterdir()] == ["notes.txt"]
+
+
+def test_render_gif_frame_limit(tmp_path, capsys, monkeypatch):
+    """A GIF of more fields than the limit is refused before any work."""
+    monkeypatch.setattr(render_cli, "MAX_GIF_FRAMES", 3)
+    rc, err = _bad(["--trace", str(TRACE), "--fields", "0:4", "--out", str(tmp_path / "a.gif")],
+                   capsys)
+    assert rc == 2 and "too many for one GIF (at most 3" in err
+    assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize("out", ["a.gif", "frames"])
+def test_render_failure_leaves_nothing(tmp_path, capsys, monkeypatch, out):
+    """A write failure half-way leaves neither a partial output nor a temporary file."""
+    calls = []
+    real = render_cli._draw
+
+    def failing(*a, **k):
+        calls.append(1)
+        if len(calls) == 2:
+            raise OSError(28, "No space left on device")
+        return real(*a, **k)
+
+    monkeypatch.setattr(render_cli, "_draw", failing)
+    rc, err = _bad(["--trace", str(TRACE), "--fields", "0:3", "--out", str(tmp_path / out)],
+                   capsys)
+    assert rc == 2 and "No space left on device" in err and err.count("\n") == 1
+    assert list(tmp_path.iterdir()) == []
