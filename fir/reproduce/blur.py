@@ -657,7 +657,7 @@ def _figure_images(ctx, scene, k: int, plan: Plan) -> str | None:
     from matplotlib.figure import Figure
 
     names = plan.markers
-    fig = Figure(figsize=(10, 2.4), dpi=80)
+    fig = Figure(figsize=(10, 2.6), dpi=80)
     for i, (key, label) in enumerate(EXPOSURES):
         cam = Camera(exposure=_exposure(key))
         rig = Rig(scene, camera=cam, costs=ctx.costs, seed=ctx.seed)
@@ -678,7 +678,7 @@ def _figure_images(ctx, scene, k: int, plan: Plan) -> str | None:
                     ax.plot(p[1], p[0], "+", color="red", markersize=6)
             ax.set_xlim(c0 - 0.5, c0 + crop.shape[1] - 0.5)
             ax.set_ylim(r0 + crop.shape[0] - 0.5, r0 - 0.5)
-        ax.set_title(label, fontsize=7)
+        ax.set_title(label.replace(" (", "\n(").replace(", ", "\n", 1), fontsize=7)
         ax.set_xticks([])
         ax.set_yticks([])
     fig.tight_layout()
