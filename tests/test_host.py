@@ -202,3 +202,57 @@ def test_bad_port_arguments():
         h.port(0, 0, 0, 0, overrun="panic")
     with pytest.raises(TypeError, match="framestore"):
         Host("memory")
+
+
+def _random_field(seed):
+    rng = np.random.default_rng(seed)
+    return np.where(rng.random((FIELD_ROWS, FIELD_COLS)) < 0.6, 255, 0).astype(np.uint8)
+
+
+from hypothesis import given, settings  # noqa: E402
+from hypothesis import strategies as st  # noqa: E402
+
+
+@settings(max_examples=60, deadline=None)
+@given(seed=st.integers(0, 3), row=st.integers(-3, 258), col=st.integers(-3, 386),
+       drow=st.integers(-2, 2), dcol=st.integers(-3, 3), limit=st.integers(0, 40))
+def test_run_matches_the_array_port_everywhere(seed, row, col, drow, dcol, limit):
+    """On any field, from any start and step, run() counts and charges like ArrayPort."""
+    from fir.port import ArrayPort
+    f = _random_field(seed)
+    ap = ArrayPort(f)
+    p = port(make_host(fields=[f, f.copy()]), overrun="late")
+    try:
+        want = ap.run(row, col, drow, dcol, limit)
+    except IndexError:
+        want = "out"
+    try:
+        got = p.run(row, col, drow, dcol, limit)
+    except BusError:
+        got = "out"
+    assert got == want
+    assert p.counts["pixel"] == ap.counts["pixel"]
+
+
+@settings(max_examples=60, deadline=None)
+@given(seed=st.integers(0, 3), pts=st.lists(st.tuples(st.integers(-2, 257), st.integers(-2, 385)),
+                                            max_size=30))
+def test_scan_matches_the_array_port_everywhere(seed, pts):
+    """scan() finds the same first white point and charges the same probes as ArrayPort."""
+    from fir.port import ArrayPort
+    f = _random_field(seed)
+    rows = np.array([r for r, _ in pts], dtype=np.intp)
+    cols = np.array([c for _, c in pts], dtype=np.intp)
+    ap = ArrayPort(f)
+    p = port(make_host(fields=[f, f.copy()]), overrun="late")
+    try:
+        want = ap.scan(rows, cols)
+    except IndexError:
+        want = "out"
+    try:
+        got = p.scan(rows, cols)
+    except BusError:
+        got = "out"
+    assert got == want
+    assert p.counts["probe"] == ap.counts["probe"]
+    assert p.elapsed_ns == 100_000 * ap.counts["probe"]

@@ -335,10 +335,10 @@ class HostPort:
                 if st is not None:
                     data, seen = st
             if st is not None:
-                if drow == 0:
+                if drow == 0 and dcol:
                     stop = col + dcol * (m + 1)
                     vals = data[row, col + dcol:(stop if stop >= 0 else None):dcol]
-                elif dcol == 0:
+                elif dcol == 0 and drow:
                     stop = row + drow * (m + 1)
                     vals = data[row + drow:(stop if stop >= 0 else None):drow, col]
                 else:
