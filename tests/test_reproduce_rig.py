@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import math
 
 import numpy as np
 import pytest
@@ -19,7 +18,6 @@ from fir.plan import load_plan, parse_plan
 from fir.port import ArrayPort
 from fir.program import FirProgram
 from fir.reproduce import blur, interference, sync, tracking
-from fir.reproduce.context import Context
 from fir.reproduce.figures_rig import RecordingPort
 from fir.reproduce.runner import reproduce
 

@@ -21,7 +21,6 @@ from __future__ import annotations
 import math
 from typing import Any
 
-import numpy as np
 
 from vme_sim.camera import Camera
 from vme_sim.rig import Rig
