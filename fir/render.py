@@ -480,23 +480,27 @@ def draw_field(ax, field_image, parity: int, probes=None, centres: Mapping | Non
         if pos is None:
             missed.append(nm)
             bad = _MISS_COLOUR
-            label = f"{nm} missed"
         elif wrong_rows is not None and math.hypot(pos[0] - t[0], (pos[1] - t[1]) / FIELD_ASPECT) > wrong_rows:
             wrong.append(nm)
             bad = _WRONG_COLOUR
-            label = f"{nm} wrong"
         if bad is None:
             continue
         ax.add_patch(Ellipse((t[1], display_row(t[0], p)), 2 * ring_w, 2 * ring_h, fill=False,
                              ec=bad, lw=1.2 * scale, ls="--", zorder=5))
-        ax.annotate(label, (t[1] + ring_w, float(display_row(t[0], p))), xytext=(3 * scale, 0),
-                    textcoords="offset points", color=bad, fontsize=fs, va="center", zorder=6)
+        ax.annotate(nm, (t[1] + ring_w, float(display_row(t[0], p))), xytext=(2 * scale, 0),
+                    textcoords="offset points", color=bad, fontsize=fs * 0.9, va="center",
+                    zorder=6, annotation_clip=True, clip_on=True)
     if title is not None:
         ax.set_title(title, fontsize=fs, loc="left")
     if legend and (groups or xs):
         if true:
             ax.plot([], [], "o", ms=3.0 * scale, mfc="none", mec=_TRUTH_COLOUR,
                     mew=0.7 * scale, alpha=0.55, label="true centre")
+        for names, colour, what in ((missed, _MISS_COLOUR, "missed"),
+                                    (wrong, _WRONG_COLOUR, "wrong find")):
+            if names:
+                ax.plot([], [], "o", ms=5.0 * scale, mfc="none", mec=colour, mew=1.0 * scale,
+                        label=what)
         leg = ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=fs * 0.9,
                         frameon=False, borderaxespad=0.0, handletextpad=0.3,
                         markerscale=1.5)

@@ -289,12 +289,12 @@ def _draw(ax, f: RenderedField, program, budget: int, chords: bool) -> None:
     ax.set_title(field_title(rec, budget, None if plan is None else plan.name),
                  fontsize=7, loc="left")
     notes = []
-    if info["missed"]:
-        notes.append("missed: " + ", ".join(info["missed"]))
-    if info["wrong"]:
-        notes.append("wrong: " + ", ".join(info["wrong"]))
-    if notes:
-        ax.text(1.0, 1.015, "\n".join(notes), transform=ax.transAxes, ha="right", va="bottom",
+    for what in ("missed", "wrong"):
+        if info[what]:
+            notes.append(f"{what}:")
+            notes.extend(f"  {nm}" for nm in info[what])
+    if notes:   # below the legend, beside the field
+        ax.text(1.03, 0.0, "\n".join(notes), transform=ax.transAxes, ha="left", va="bottom",
                 fontsize=7, color="#d00000")
 
 
