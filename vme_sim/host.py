@@ -253,33 +253,64 @@ class HostPort:
         in mode ``"abandon"``, :class:`FieldDeadline` when the next point
         would pass the deadline (after reading the points that fit).
         """
-        c = self._cost_of(op)
-        rows = np.asarray(rows, dtype=np.intp)
-        cols = np.asarray(cols, dtype=np.intp)
+        try:
+            c = self._cost[op]
+        except (KeyError, TypeError):
+            c = self._cost_of(op)
+        if rows.__class__ is not np.ndarray or rows.dtype != np.intp:
+            rows = np.asarray(rows, dtype=np.intp)
+        if cols.__class__ is not np.ndarray or cols.dtype != np.intp:
+            cols = np.asarray(cols, dtype=np.intp)
         if rows.ndim != 1 or rows.shape != cols.shape:
             raise ValueError(f"rows and cols must be 1-D of one length, got shapes {rows.shape} "
                              f"and {cols.shape}")
         n = rows.shape[0]
         now = self._clock.now_ns
         m = n
-        fit = self._fit(now, c)
-        if fit is not None and fit < m:
-            m = fit
+        if self._abandon and c:
+            room = self.deadline_ns - now
+            fit = room // c if room > 0 else 0
+            if fit < m:
+                m = fit
         out = -1
         if m:
-            r, cc = rows[:m], cols[:m]
+            if m < n:
+                r, cc = rows[:m], cols[:m]
+            else:
+                r, cc = rows, cols
             if r.view(np.uintp).max() >= _H or cc.view(np.uintp).max() >= _W:
                 bad = (r < 0) | (r >= _H) | (cc < 0) | (cc >= _W)
                 out = int(bad.argmax())
                 m = out
                 r, cc = r[:m], cc[:m]
         if m:
-            vals, seen = self._get(r, cc, now, c)
-            i = int(vals.argmax())
-            if vals[i]:
-                self._account(op, now, c, i + 1, seen, self.field)
+            t_hi = now + c * (m - 1)
+            if self._c_data is not None and self._c_from <= now and t_hi < self._c_until:
+                vals = self._c_data[r, cc]
+                seen = self._c_seen
+            else:
+                st = self._stable(now, t_hi)
+                if st is not None:
+                    vals = st[0][r, cc]
+                    seen = st[1]
+                else:
+                    vals, seen = self._fs.read_rows(self.memory, self.parity, r, cc, now, c)
+            b = vals.tobytes()
+            i = m - len(b.lstrip(b"\x00"))              # index of the first white point
+            used = m if i == m else i + 1
+            if c:
+                self._clock.advance(used * c)
+            self.counts[op] += used
+            self.reads += used
+            if seen.__class__ is int:
+                if seen > self.field:
+                    self.torn_reads += used
+            else:
+                self.torn_reads += int(np.count_nonzero(seen[:used] > self.field))
+            if self._events is not None:
+                self._events.append((now, c, used, op, self.field))
+            if i < m:
                 return i
-            self._account(op, now, c, m, seen, self.field)
         if m == n:
             return -1
         if out >= 0:
