@@ -414,6 +414,20 @@ def draw_field(ax, field_image, parity: int, probes=None, centres: Mapping | Non
     dict
         ``{"missed": [names], "wrong": [names], "probes": n}``.
 
+    Examples
+    --------
+    Fig. 4 for one field, without the emulator (``image`` a stored field of
+    parity 0, ``truth`` its true centres)::
+
+        from matplotlib.figure import Figure
+        from fir import ArrayPort, FirProgram
+        program = FirProgram("gait6")
+        port = RecordingPort(ArrayPort(image))
+        result = program(port)
+        ax = Figure().add_subplot()
+        draw_field(ax, image, 0, probe_groups(port.probe_points(), program.plan, result),
+                   result["centres"], truth)
+
     References
     ----------
     Keemink, Hoek van Dijke and Snijders (1991), Fig. 4.
