@@ -42,7 +42,7 @@ from vme_sim.rig import FieldRecord, Rig
 from vme_sim.scene.trace import TraceError, TraceScene
 from vme_sim.video import FIELD_NS, FIELDS_PER_S
 
-from ..plan import builtin_plans, load_plan
+from ..plan import builtin_plans
 from ..program import STRATEGIES, FirProgram
 from ..render import RecordingPort, draw_field, probe_groups
 from .common import UsageError, add_cost_option, cost_table, non_negative_int, positive_float, progress
