@@ -129,3 +129,14 @@ def test_old_history_is_refused(field_of):
         fs.ensure(field_start_ns(k + 1), field_start_ns(k + 1))
     with pytest.raises(ValueError, match="older than the history"):
         fs.read(0, [0], [0], 0)
+
+
+def test_history_is_bounded_without_reads(field_of):
+    """Writing many fields without reading keeps a bounded history and refuses old reads."""
+    fs = Framestore()
+    for k in range(100):
+        fs.write(k, field_of(k))
+    assert len(fs.fields_in(0)) <= 16 and fs.fields_in(0)[-1] == 98
+    assert fs.read(0, [0], [0], field_start_ns(100)).tolist() == [99]
+    with pytest.raises(ValueError, match="history"):
+        fs.read(0, [0], [0], field_start_ns(3))

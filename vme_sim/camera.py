@@ -290,6 +290,9 @@ class AnalogField:
 _EPS_D2 = 1e-18
 """Squared displacement (transformed units) below which a piece counts as standing still."""
 
+_ONCE = np.arange(max(FIELD_ROWS, FIELD_COLS) + 1, dtype=np.float64)
+_TWICE = 2.0 * _ONCE
+
 
 @dataclass(frozen=True)
 class Camera:
@@ -550,22 +553,24 @@ def _render(b: Blobs, i0, i1, w, parity: int, jitter, background: float) -> tupl
         cmax = np.where(vis, col, -np.inf).max(axis=0).tolist()
     jmax = float(np.abs(jitter).max()) if jitter is not None else 0.0
     n = len(rmin)
-    fr0, fr1, fc0, fc1 = [], [], [], []
     ceil, floor = math.ceil, math.floor
-    for j in range(n):
-        er, ec = ext_r[j], ext_c[j] + jmax
-        fr0.append(min(max(ceil((rmin[j] - er - parity) * 0.5), 0), FIELD_ROWS))
-        fr1.append(min(max(floor((rmax[j] + er - parity) * 0.5) + 1, 0), FIELD_ROWS))
-        fc0.append(min(max(ceil(cmin[j] - ec), 0), FIELD_COLS))
-        fc1.append(min(max(floor(cmax[j] + ec) + 1, 0), FIELD_COLS))
-    H = max(a1 - a0 for a0, a1 in zip(fr0, fr1))
-    W = max(b1 - b0 for b0, b1 in zip(fc0, fc1))
+    fr0 = [ceil((a - e - parity) * 0.5) for a, e in zip(rmin, ext_r)]
+    fr1 = [floor((a + e - parity) * 0.5) + 1 for a, e in zip(rmax, ext_r)]
+    fc0 = [ceil(a - e - jmax) for a, e in zip(cmin, ext_c)]
+    fc1 = [floor(a + e + jmax) + 1 for a, e in zip(cmax, ext_c)]
+    # clip to the field; a box of an object off the field ends up empty
+    fr0 = [x if x > 0 else 0 for x in fr0]
+    fc0 = [x if x > 0 else 0 for x in fc0]
+    fr1 = [x if x < FIELD_ROWS else FIELD_ROWS for x in fr1]
+    fc1 = [x if x < FIELD_COLS else FIELD_COLS for x in fc1]
+    H = max(map(int.__sub__, fr1, fr0))
+    W = max(map(int.__sub__, fc1, fc0))
     if H <= 0 or W <= 0:
         return [], None
     fr0a = np.array(fr0)
     fc0a = np.array(fc0, dtype=np.float64)
-    ys = 2.0 * (fr0a[:, None] + np.arange(H)) + parity                 # (n, H) frame rows
-    xs = fc0a[:, None] + np.arange(W, dtype=np.float64)                # (n, W) pixels
+    ys = (fr0a * 2.0 + parity)[:, None] + _TWICE[:H]                   # (n, H) frame rows
+    xs = fc0a[:, None] + _ONCE[:W]                                     # (n, W) pixels
     u = (l00[:, None] * ys)[:, None, :, None]                          # (n, 1, H, 1)
     if jitter is not None:
         rows_idx = np.minimum(fr0a[:, None] + np.arange(H), FIELD_ROWS - 1)

@@ -49,6 +49,8 @@ MEMORIES: int = 2
 
 _HISTORY = 3
 """Versions kept per memory at least; older ones are dropped once no read can see them."""
+_MAX_HISTORY = 16
+"""Versions kept per memory at most while nothing has been read yet."""
 
 _NEVER = 1 << 62
 """A time after every run."""
@@ -131,8 +133,10 @@ class Framestore:
         k = int(k)
         mem = self._mem[k & 1]
         mem.append(_Version(k, field))
-        # drop versions that no read from the floor on can see (the next one is complete)
-        while len(mem) > _HISTORY and mem[1].done_ns <= self._floor:
+        # drop versions that no read from the floor on can see (the next one is complete);
+        # before the first read, keep at most _MAX_HISTORY (reads that old are then refused)
+        while len(mem) > _HISTORY and (mem[1].done_ns <= self._floor
+                                       or (self._floor == 0 and len(mem) > _MAX_HISTORY)):
             self._horizon[k & 1] = max(self._horizon[k & 1], mem[1].done_ns)
             del mem[0]
         self._next = k + 1
