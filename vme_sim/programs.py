@@ -12,6 +12,10 @@ three markers moving in half the picture could be tracked (section 4).
 
 It exists so that the rig can run, and be tested, without :mod:`fir`.
 Coordinates are (row, col) in field lines and pixels.
+
+References
+----------
+Keemink, Hoek van Dijke and Snijders (1991), sections 3.2, 3.5 and 4.
 """
 
 from __future__ import annotations
