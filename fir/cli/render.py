@@ -39,13 +39,11 @@ from typing import Any, Iterator
 from vme_sim.camera import Camera
 from vme_sim.files import atomic_path, check_writable
 from vme_sim.rig import FieldRecord, Rig
-from vme_sim.scene.trace import TraceError, TraceScene
 from vme_sim.video import FIELD_NS, FIELDS_PER_S
 
-from ..plan import builtin_plans
-from ..program import STRATEGIES, FirProgram
 from ..render import RecordingPort, draw_field, probe_groups
 from .common import UsageError, add_cost_option, cost_table, non_negative_int, positive_float, progress
+from .fir_options import add_plan_arguments, build_fir_program, load_trace_scene
 from .run import parse_exposure
 
 __all__ = ["register", "command", "parse_fields", "MAX_GIF_FRAMES", "DEFAULT_SECONDS",
@@ -75,17 +73,7 @@ def register(subparsers: Any) -> None:
                     "files (one a field) or an animated GIF (--out ending in .gif).")
     p.add_argument("--trace", required=True, metavar="FILE",
                    help="trace file (.npz) made by 'fir-rig gait' or 'fir-rig import'")
-    p.add_argument("--plan", default=None, metavar="PLAN",
-                   help=f"search plan to run and draw: a built-in name "
-                        f"({', '.join(builtin_plans())}) or a TOML file; without it only the "
-                        f"fields and the true centres are drawn")
-    p.add_argument("--strategy", choices=STRATEGIES, default=None,
-                   help="how the plan is used: plan (the search plan, default), systematic "
-                        "(raster scan of the whole picture) or tracking (from the first "
-                        "marker's place in the previous field); needs --plan")
-    p.add_argument("--points-per-field", type=non_negative_int, default=None, metavar="N",
-                   help="tracking only: probes a field for the search when the first marker is "
-                        "lost (default: no recovery)")
+    add_plan_arguments(p)
     p.add_argument("--fields", default=None, metavar="A:B",
                    help="fields A to B-1 (numbered from 0; 'A:' to the end of the trace, ':B' "
                         "from 0, 'A' one field); default the first 2 s (0:100)")
@@ -146,34 +134,6 @@ def parse_fields(text: str | None, n_fields: int) -> tuple[int, int]:
         raise UsageError(f"--fields {text!r}: the trace has {n_fields} fields (0 to "
                          f"{n_fields - 1})")
     return a, b
-
-
-def _load_scene(path: str) -> TraceScene:
-    try:
-        return TraceScene(path)
-    except TraceError as exc:
-        raise UsageError(f"--trace: {exc}") from None
-    except (OSError, ValueError) as exc:
-        raise UsageError(f"--trace: {path}: cannot read ({exc})") from None
-
-
-def _build_program(args: argparse.Namespace):
-    if args.plan is None:
-        if args.strategy is not None:
-            raise UsageError("--strategy needs --plan")
-        if args.points_per_field is not None:
-            raise UsageError("--points-per-field needs --plan and --strategy tracking")
-        return None
-    strategy = args.strategy or "plan"
-    ppf = args.points_per_field
-    if ppf is not None and strategy != "tracking":
-        raise UsageError(f"--points-per-field applies to --strategy tracking, not {strategy}")
-    if ppf == 0:
-        raise UsageError("--points-per-field must be at least 1")
-    try:
-        return FirProgram(args.plan, strategy, points_per_field=ppf)
-    except (ValueError, TypeError) as exc:
-        raise UsageError(f"--plan: {exc}") from None
 
 
 def _output_kind(out: str) -> str:
@@ -349,8 +309,8 @@ def _staging_dir(final: Path) -> Iterator[Path]:
 
 def command(args: argparse.Namespace) -> int:
     """``fir-rig render``."""
-    scene = _load_scene(args.trace)
-    program = _build_program(args)
+    scene = load_trace_scene(args.trace)
+    program = build_fir_program(args)
     costs = cost_table(args)
     try:
         exposure = parse_exposure(args.exposure)
