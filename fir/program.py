@@ -78,6 +78,10 @@ class FirProgram:
             self._impl = TrackingStrategy(self.plan, points_per_field)
         self._reported = self.plan.markers
 
+    def __repr__(self) -> str:
+        extra = "" if self.strategy != "tracking" else f", points_per_field={self._impl.points_per_field!r}"
+        return f"FirProgram(plan={self.plan.name!r}, strategy={self.strategy!r}{extra})"
+
     @property
     def state(self):
         """The strategy object, which holds any state kept from field to field."""

@@ -1,4 +1,9 @@
-"""``fir-rig run``: run the emulated rig on the built-in scene and program.
+"""``fir-rig run``: run the emulated rig on a scene with an analysis program.
+
+Without options it films the built-in scene of six moving markers and runs
+the built-in systematic grid scan.  ``--plan`` runs FIR with a search plan
+(on the synthetic gait scene, or on ``--trace``), and the summary gains the
+accuracy of every marker against the scene's true centres.
 
 The command is built from small pieces so that later options (a plan, a
 trace, a strategy) can replace the scene or the program without touching
@@ -21,8 +26,12 @@ from vme_sim.host import OVERRUN_MODES
 from vme_sim.programs import GridProgram
 from vme_sim.rig import Rig, RunSummary
 from vme_sim.scene.builtin import MovingMarkers
+from vme_sim.scene.gait import GaitScene
 from vme_sim.video import FIELDS_PER_S
 
+from ..accuracy import MarkerAccuracy
+from ..program import FirProgram
+from .fir_options import add_plan_arguments, build_fir_program, load_trace_scene
 from .common import (UsageError, add_cost_option, cost_table, non_negative_int, positive_float,
                      print_json, progress)
 
@@ -33,18 +42,24 @@ __all__ = ["register", "add_run_arguments", "build_scene", "build_program", "bui
 def register(subparsers: Any) -> None:
     """Add the ``run`` command."""
     p = subparsers.add_parser(
-        "run", help="run the emulated rig on the built-in scene and print a summary",
-        description="Run the emulated 1991 rig (camera, Digimax-7, Framestore-7, 68000) for a "
-                    "number of seconds on the built-in scene of six moving markers, analysed "
-                    "by the built-in systematic grid scan, and print what it cost.")
+        "run", help="run the emulated rig on a scene and print what it cost and found",
+        description="Run the emulated 1991 rig (camera, Digimax-7, Framestore-7, 68000) field "
+                    "by field and print what the analysis cost. Without --plan: the built-in "
+                    "scene of six moving markers and the built-in systematic grid scan. With "
+                    "--plan: FIR with that search plan, on --trace or on the synthetic gait "
+                    "scene, and the accuracy of every marker against the true centres.")
     add_run_arguments(p)
+    p.add_argument("--trace", default=None, metavar="FILE",
+                   help="film a trace (.npz from 'fir-rig gait' or 'fir-rig import'); "
+                        "--seconds defaults to its length")
+    add_plan_arguments(p)
     p.set_defaults(func=command)
 
 
 def add_run_arguments(p: argparse.ArgumentParser) -> None:
     """The options every run shares (duration, seed, costs, overrun, log, video chain)."""
-    p.add_argument("--seconds", type=positive_float, required=True, metavar="S",
-                   help="video time to run, > 0 (50 fields a second)")
+    p.add_argument("--seconds", type=positive_float, default=None, metavar="S",
+                   help="video time to run, > 0 (50 fields a second); required without --trace")
     p.add_argument("--seed", type=non_negative_int, default=0, metavar="N",
                    help="seed of the scene and of the camera's jitter and noise (default 0)")
     add_cost_option(p)
@@ -110,21 +125,33 @@ def parse_exposure(text: str):
 
 
 def build_scene(args: argparse.Namespace):
-    """What the camera films: the built-in six moving markers."""
+    """What the camera films: ``--trace``, else the gait scene for a plan, else six markers."""
+    if getattr(args, "trace", None) is not None:
+        return load_trace_scene(args.trace)
+    if getattr(args, "plan", None) is not None:
+        return GaitScene(seed=args.seed)
     return MovingMarkers(seed=args.seed)
 
 
 def build_program(args: argparse.Namespace, scene: Any):
-    """What analyses each field: the built-in systematic grid scan, sized to the markers."""
+    """What analyses each field: FIR with ``--plan``, else the built-in systematic grid scan."""
+    program = build_fir_program(args) if hasattr(args, "plan") else None
+    if program is not None:
+        missing = [m for m in program.plan.markers if m not in scene.marker_names]
+        if missing:
+            raise UsageError(f"--plan {args.plan}: the scene has no marker {', '.join(missing)} "
+                             f"(it has {', '.join(scene.marker_names)})")
+        return program
     diameter = getattr(scene, "diameter", None)
     return GridProgram() if diameter is None else GridProgram(diameter=diameter)
 
 
-def build_camera(args: argparse.Namespace) -> Camera:
-    """The camera from ``--exposure`` and ``--jitter``."""
+def build_camera(args: argparse.Namespace, scene: Any = None) -> Camera:
+    """The camera from ``--exposure`` and ``--jitter``, with the noise a trace recorded."""
     try:
         exposure = parse_exposure(args.exposure)
-        return Camera(exposure=exposure, jitter_px=args.jitter)
+        noise = float(getattr(scene, "noise_sigma", 0.0) or 0.0)
+        return Camera(exposure=exposure, jitter_px=args.jitter, noise=noise)
     except (ValueError, TypeError) as exc:
         msg = str(exc)
         if "jitter" in msg:
@@ -150,7 +177,7 @@ def build_digimax(args: argparse.Namespace) -> Digimax:
 def execute(args: argparse.Namespace, scene: Any, program: Any) -> int:
     """Run ``program`` on ``scene`` with the rig the options describe; print the summary."""
     costs = cost_table(args)
-    camera = build_camera(args)
+    camera = build_camera(args, scene)
     digimax = build_digimax(args)
     if args.log is not None:
         try:
@@ -159,22 +186,55 @@ def execute(args: argparse.Namespace, scene: Any, program: Any) -> int:
             raise UsageError(f"--log: {exc}") from None
     rig = Rig(scene, camera=camera, digimax=digimax, costs=costs, overrun=args.overrun,
               seed=args.seed)
-    n = fields_for(args.seconds)
+    n = _fields(args, scene)
     summary = RunSummary(costs)
+    accuracy = MarkerAccuracy() if isinstance(program, FirProgram) else None
     try:
         for i, rec in enumerate(rig.run(program, n, log=args.log), start=1):
             summary.add(rec)
+            if accuracy is not None and not rec.skipped:
+                accuracy.add(rec.truth, _with_error(rec), rec.field)
             progress(i, n, every=0)
     except OSError as exc:
         raise UsageError(f"--log: cannot write {args.log} ({exc.strerror or exc})") from None
     out = summary.to_json()
     out["seconds"] = n / FIELDS_PER_S
     out["overrun_mode"] = args.overrun
+    if accuracy is not None:
+        out["plan"] = program.plan.name
+        out["strategy"] = program.strategy
+        acc = accuracy.to_json()
+        out["markers"] = acc["markers"]
+        out["failed_fields"] = acc["failed_fields"]
+        out["failed_fields_count"] = acc["failed_count"]
     if args.json:
         print_json(out)
     else:
         _print_text(out, rig, program)
     return 0
+
+
+def _fields(args: argparse.Namespace, scene: Any) -> int:
+    """Fields to run: ``--seconds`` (at most the trace's length), else the whole trace."""
+    trace = getattr(scene, "trace", None)
+    available = trace.n_fields if trace is not None and hasattr(trace, "n_fields") else None
+    if args.seconds is None:
+        if available is None:
+            raise UsageError("--seconds is required without --trace")
+        return available
+    n = fields_for(args.seconds)
+    if available is not None and n > available:
+        raise UsageError(f"--seconds {args.seconds:g}: the trace holds only {available} fields "
+                         f"({available / FIELDS_PER_S:g} s)")
+    return n
+
+
+def _with_error(rec) -> dict:
+    """The program's result, with an error the rig caught recorded as the field's failure."""
+    res = rec.result or {}
+    if rec.error and not res.get("failed"):
+        res = dict(res, failed=rec.error)
+    return res
 
 
 def command(args: argparse.Namespace) -> int:
@@ -204,3 +264,19 @@ def _print_text(s: dict, rig: Rig, program: Any) -> None:
           f"newer field\n")
     if s["errors"]:
         w(f"  errors:         {s['errors']} fields ended with a bus error or deadline\n")
+    if "markers" in s:
+        w(f"  markers ({s['plan']}, strategy {s['strategy']}), errors in (field line, pixel) units:\n")
+        w(f"    {'marker':<12} {'found':>7} {'rms':>6} {'max':>6}\n")
+        for name, m in s["markers"].items():
+            if m["found_rate"] is None:
+                w(f"    {name:<12} never visible\n")
+            elif m["error_px_rms"] is None:
+                w(f"    {name:<12} {100 * m['found_rate']:6.1f}%\n")
+            else:
+                w(f"    {name:<12} {100 * m['found_rate']:6.1f}% {m['error_px_rms']:6.2f} "
+                  f"{m['error_px_max']:6.2f}\n")
+        failed = s.get("failed_fields", [])
+        if failed:
+            n_failed = s.get("failed_fields_count", len(failed))
+            w(f"  failed fields:  {n_failed}; first: field {failed[0]['field']}: "
+              f"{failed[0]['reason']}\n")
