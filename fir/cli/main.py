@@ -14,11 +14,11 @@ __all__ = ["main", "build_parser"]
 # which adds its parser and sets ``func`` to a callable taking the parsed args and
 # returning an exit code.
 COMMANDS: tuple[str, ...] = (
-    "run",
     "reproduce",
+    "run",
+    "plan",
     "gait",
     "importcmd",
-    "plan",
     "render",
 )
 
@@ -31,6 +31,15 @@ class _Parser(argparse.ArgumentParser):
         sys.exit(2)
 
 
+def _version() -> str:
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        return version("fir-rig")
+    except PackageNotFoundError:  # running from a source tree that is not installed
+        return "unknown"
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The full ``fir-rig`` parser with every command registered."""
     parser = _Parser(
@@ -38,7 +47,11 @@ def build_parser() -> argparse.ArgumentParser:
         description="Emulate the 1991 Rotterdam VME video rig and its FIR marker-tracking "
                     "algorithm (Keemink, Hoek van Dijke & Snijders, Med. & Biol. Eng. & "
                     "Comput. 29, 70-74).",
+        epilog="Start with 'fir-rig reproduce' (the paper's claims, recomputed) or "
+               "'fir-rig run --plan gait6 --seconds 10'. 'fir-rig COMMAND --help' for each "
+               "command; docs/tutorial.md for a walk-through.",
     )
+    parser.add_argument("--version", action="version", version=f"%(prog)s {_version()}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     for name in COMMANDS:
         importlib.import_module(f"fir.cli.{name}").register(sub)
