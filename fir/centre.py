@@ -15,10 +15,15 @@ column the exact midpoint of the last horizontal chord, so it can end in .5.
 On an ideal round marker drawn on pixels the error is below one pixel.
 
 :func:`cog_centre` is the Discussion's alternative, the centre of gravity of
-the marker's pixels: it reads a box of ``2 * ceil(d) + 1`` lines by
-``2 * ceil(d * aspect) + 1`` pixels around P (enough to hold the whole marker
-whatever point of it P is) and charges ``cog_pixel`` for each pixel read.
-Any other white object inside that box biases it.
+the white image holding P.  It starts from the box a round marker needs
+whatever point of it P is (``2 * ceil(d) + 1`` lines by
+``2 * ceil(d * aspect) + 1`` pixels centred on P) and grows the box one line
+or column at a time on every side whose border still holds a pixel of P's
+image (the white pixels 8-connected to P), so that a blurred streak several
+diameters long is summed whole instead of being cut off at the box (which
+pulled the centre towards P), while a neighbouring marker's image in the box
+is left out.  Every pixel is read once through ``port.read`` and charged
+``cog_pixel``; see :func:`cog_centre` for the exact rule and its limits.
 
 The optional diameter check (Discussion) compares the vertical chord and the
 last horizontal chord with the marker's diameter; it is charged
@@ -31,6 +36,7 @@ Keemink, Hoek van Dijke and Snijders (1991), Fig. 3 and section 5.
 
 from __future__ import annotations
 
+import logging
 import math
 from dataclasses import dataclass
 
@@ -38,7 +44,13 @@ import numpy as np
 
 from .lattice import DEFAULT_DIAMETER_ROWS, FIELD_ASPECT
 
-__all__ = ["Chords", "chord_centre", "cog_centre", "diameter_ok", "run_limits"]
+__all__ = ["Chords", "chord_centre", "cog_centre", "cog_box_limits", "diameter_ok", "run_limits",
+           "COG_MAX_DIAMETERS"]
+
+log = logging.getLogger(__name__)
+
+COG_MAX_DIAMETERS: float = 6.0
+"""Largest box the centre of gravity grows to, in marker diameters per axis."""
 
 
 @dataclass(frozen=True)
@@ -116,36 +128,220 @@ def chord_centre(port, row: int, col: int, limit_rows: int = 21, limit_cols: int
                   left2 + right2 + 1)
 
 
-def cog_centre(port, row: int, col: int, diameter_rows: float = DEFAULT_DIAMETER_ROWS,
-               aspect: float = FIELD_ASPECT, clip: bool = False) -> Chords:
-    """Centre of gravity of the white pixels in a box around white point (row, col).
+def cog_box_limits(diameter_rows: float = DEFAULT_DIAMETER_ROWS, aspect: float = FIELD_ASPECT,
+                   max_diameters: float = COG_MAX_DIAMETERS) -> tuple[int, int, int, int]:
+    """Sizes of the centre-of-gravity box: ``(half_rows, half_cols, max_rows, max_cols)``.
 
-    The box is ``row +- ceil(d)`` lines by ``col +- ceil(d * aspect)`` pixels;
-    every pixel in it is read through ``port.read`` with ``op="cog_pixel"``.
-    With ``clip`` the box is cut to the picture (charging one
-    ``bounds_check``); otherwise a box past the edge raises IndexError.
+    The box starts ``P +- half_rows`` lines by ``P +- half_cols`` pixels
+    (``half_rows = ceil(d)``, ``half_cols = ceil(d * aspect)``) and grows to
+    at most ``max_rows`` lines by ``max_cols`` pixels
+    (``ceil(max_diameters * d)`` and ``ceil(max_diameters * d * aspect)``,
+    never less than the starting box).
+    """
+    if isinstance(diameter_rows, bool) or not isinstance(diameter_rows, (int, float)) or \
+            not math.isfinite(diameter_rows) or diameter_rows <= 0:
+        raise ValueError(f"diameter_rows must be a finite number > 0, got {diameter_rows!r}")
+    if isinstance(aspect, bool) or not isinstance(aspect, (int, float)) or \
+            not math.isfinite(aspect) or aspect <= 0:
+        raise ValueError(f"aspect must be a finite number > 0, got {aspect!r}")
+    if isinstance(max_diameters, bool) or not isinstance(max_diameters, (int, float)) or \
+            not math.isfinite(max_diameters) or max_diameters <= 0:
+        raise ValueError(f"max_diameters must be a finite number > 0, got {max_diameters!r}")
+    hr = int(math.ceil(diameter_rows))
+    hc = int(math.ceil(diameter_rows * aspect))
+    max_r = max(2 * hr + 1, int(math.ceil(max_diameters * diameter_rows)))
+    max_c = max(2 * hc + 1, int(math.ceil(max_diameters * diameter_rows * aspect)))
+    return hr, hc, max_r, max_c
+
+
+def cog_centre(port, row: int, col: int, diameter_rows: float = DEFAULT_DIAMETER_ROWS,
+               aspect: float = FIELD_ASPECT, clip: bool = False,
+               max_diameters: float = COG_MAX_DIAMETERS) -> Chords:
+    """Centre of gravity of the white object holding white point (row, col), in a growing box.
+
+    The rule, as a 1991 program would run it with the port's verbs:
+
+    1. Read the starting box, ``row +- ceil(d)`` lines by
+       ``col +- ceil(d * aspect)`` pixels (it holds a round marker whatever
+       point of it P is), into the host's memory.
+    2. The *object* is the set of white pixels of the box 8-connected to P
+       inside the box (a seed fill from P over the pixels read).
+    3. In passes over the sides in the order top, bottom, left, right, a
+       side whose border line (the box's outermost line or column on that
+       side) holds a pixel of the object grows by one line (column), read
+       across the box's current width (height); the object is extended by
+       the seed fill over the new pixels.  A side stops growing when the box
+       has reached ``ceil(max_diameters * d)`` lines (top and bottom) or
+       ``ceil(max_diameters * d * aspect)`` pixels (left and right), or, with
+       ``clip``, the picture's edge.  The passes end when no side grew.
+    4. The centre is the mean (row, col) of the object's pixels.
+
+    When no side was stopped by the limit or the edge, no border of the final
+    box holds a pixel of the object, so the object is the whole 8-connected
+    white image that contains P (a connected image cannot leave a box
+    without crossing its border): a blurred streak is summed whole wherever
+    P lies in it, and the result does not depend on P.  An image larger than
+    the limit is cut off at it (logged at DEBUG).
+
+    Other white objects.  White pixels of the box that do not touch P's
+    image (a neighbouring marker, a reflection) are read and charged but
+    neither summed nor a reason to grow; an image that touches P's image
+    (8-connected, e.g. two streaks run together) is summed with it.  As for
+    the chord centre, the search's exclusion areas (section 3.5) decide only
+    whether a centre is computed from P at all.
+
+    Cost.  Every pixel is read exactly once, through ``port.read`` with
+    ``op="cog_pixel"``, so the charge is the final box's area times
+    ``cog_pixel``; the seed fill over the pixels read, like adding a pixel
+    into the sums, is taken to be part of that per-pixel cost.  With
+    ``clip`` one ``bounds_check`` is charged for the starting box (which is
+    cut to the picture) and one for each growth step considered (the new
+    line is compared with the picture's edge; a side at the edge stops
+    growing).  Without ``clip`` a box reaching past the edge makes the port
+    raise IndexError (the emulator's bus error).
+
+    Parameters
+    ----------
+    port : PixelPort
+    row, col : int
+        The first white point P (field line, pixel).
+    diameter_rows : float
+        Marker diameter d in field lines.
+    aspect : float
+        Pixels per field line of a round object (:data:`fir.lattice.FIELD_ASPECT`).
+    clip : bool
+        Keep the box inside the picture (charging ``bounds_check``).
+    max_diameters : float
+        Largest box, in diameters per axis (default 6: a streak of up to
+        about five diameters of blur is summed whole).
 
     Returns
     -------
     Chords
-        Centre of gravity; ``height``/``width`` are the white extent per axis.
+        Centre of gravity (float row, float col) in field lines and pixels;
+        ``height``/``width`` are the object's extent per axis.
+
+    Raises
+    ------
+    ValueError
+        For a diameter, aspect or limit that is not a finite number > 0.
+    IndexError, TimeoutError
+        From the port (a read past the edge without ``clip``; the deadline).
+
+    References
+    ----------
+    Keemink, Hoek van Dijke and Snijders (1991), section 5: "calculating the
+    centre of gravity would be a better alternative, but it takes too much
+    time".
     """
-    hr = int(math.ceil(diameter_rows))
-    hc = int(math.ceil(diameter_rows * aspect))
+    hr, hc, max_r, max_c = cog_box_limits(diameter_rows, aspect, max_diameters)
     r0, r1, c0, c1 = row - hr, row + hr, col - hc, col + hc
+    h = w = 0
     if clip:
         h, w = port.shape
         port.charge("bounds_check", 1)
         r0, r1, c0, c1 = max(r0, 0), min(r1, h - 1), max(c0, 0), min(c1, w - 1)
+    read = port.read
     rr, cc = np.mgrid[r0:r1 + 1, c0:c1 + 1]
     rr = rr.ravel()
     cc = cc.ravel()
-    white = port.read(rr, cc, op="cog_pixel")
-    if not white.any():  # cannot happen for a white P, but a port may disagree
+    got = read(rr, cc, op="cog_pixel")
+    white = set(zip(rr[got].tolist(), cc[got].tolist()))   # white pixels read, not yet in the object
+    obj = _Object()
+    if (row, col) in white:
+        white.discard((row, col))
+        obj.fill([(row, col)], white)
+    open_ = [True, True, True, True]   # top, bottom, left, right may still grow
+    cut = False
+    while True:
+        grew = False
+        for side in range(4):
+            if not open_[side]:
+                continue
+            edge = (r0, r1, c0, c1)[side]
+            if not (obj.rows.get(edge) if side < 2 else obj.cols.get(edge)):
+                continue
+            if (r1 - r0 + 1 >= max_r) if side < 2 else (c1 - c0 + 1 >= max_c):
+                open_[side] = False
+                cut = True
+                continue
+            if clip:
+                port.charge("bounds_check", 1)
+                if edge == (0, h - 1, 0, w - 1)[side]:
+                    open_[side] = False
+                    continue
+            new = edge - 1 if side in (0, 2) else edge + 1
+            if side < 2:
+                lc = np.arange(c0, c1 + 1)
+                lr = np.full(len(lc), new)
+            else:
+                lr = np.arange(r0, r1 + 1)
+                lc = np.full(len(lr), new)
+            got = read(lr, lc, op="cog_pixel")
+            if side == 0:
+                r0 = new
+            elif side == 1:
+                r1 = new
+            elif side == 2:
+                c0 = new
+            else:
+                c1 = new
+            line = list(zip(lr[got].tolist(), lc[got].tolist()))
+            white.update(line)
+            obj.fill([p for p in line if obj.touches(p)], white)
+            grew = True
+        if not grew:
+            break
+    if cut:
+        log.debug("centre of gravity at (%d, %d): white image cut off at the %d x %d box limit",
+                  row, col, max_r, max_c)
+    if not obj.n:  # cannot happen for a white P, but a port may disagree
         return Chords(float(row), float(col), 0, 0)
-    wr, wc = rr[white], cc[white]
-    return Chords(float(wr.mean()), float(wc.mean()), int(wr.max() - wr.min() + 1),
-                  int(wc.max() - wc.min() + 1))
+    return Chords(obj.sum_r / obj.n, obj.sum_c / obj.n, max(obj.rows) - min(obj.rows) + 1,
+                  max(obj.cols) - min(obj.cols) + 1)
+
+
+class _Object:
+    """The pixels of one 8-connected white image found so far, with its sums."""
+
+    __slots__ = ("pixels", "rows", "cols", "sum_r", "sum_c", "n")
+
+    def __init__(self) -> None:
+        self.pixels: set[tuple[int, int]] = set()
+        self.rows: dict[int, int] = {}    # pixels of the object on each line
+        self.cols: dict[int, int] = {}    # and in each column
+        self.sum_r = 0
+        self.sum_c = 0
+        self.n = 0
+
+    def touches(self, p: tuple[int, int]) -> bool:
+        r, c = p
+        px = self.pixels
+        return any((r + dr, c + dc) in px for dr in (-1, 0, 1) for dc in (-1, 0, 1))
+
+    def fill(self, seeds, white: set) -> None:
+        """Add ``seeds`` and every pixel of ``white`` 8-connected to them (taken out of ``white``)."""
+        stack = list(seeds)
+        for p in stack:
+            white.discard(p)
+        px, rows, cols = self.pixels, self.rows, self.cols
+        while stack:
+            p = stack.pop()
+            if p in px:
+                continue
+            px.add(p)
+            r, c = p
+            rows[r] = rows.get(r, 0) + 1
+            cols[c] = cols.get(c, 0) + 1
+            self.sum_r += r
+            self.sum_c += c
+            self.n += 1
+            for dr in (-1, 0, 1):
+                for dc in (-1, 0, 1):
+                    q = (r + dr, c + dc)
+                    if q in white:
+                        white.discard(q)
+                        stack.append(q)
 
 
 def diameter_ok(port, chords: Chords, min_height: float, min_width: float) -> bool:

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from hypothesis import given, settings, strategies as st
 
-from fir.centre import chord_centre, cog_centre, diameter_ok, run_limits
+from fir.centre import chord_centre, cog_box_limits, cog_centre, diameter_ok, run_limits
 from fir.lattice import FIELD_ASPECT
 from fir.port import ArrayPort
 
@@ -21,6 +21,29 @@ def draw_markers(centres, shape=(256, 384), d_r=D_R, aspect=FIELD_ASPECT):
     for r, c in centres:
         img[((rr - r) / (d_r / 2)) ** 2 + ((cc - c) / (d_r * aspect / 2)) ** 2 <= 1] = 1
     return img
+
+
+def draw_streak(centre, length_d, angle_deg, shape=(256, 384), d_r=D_R, aspect=FIELD_ASPECT):
+    """A blurred marker: the points within d/2 of a segment (a stadium) ``length_d`` diameters long.
+
+    Drawn in round units (a pixel is ``1 / aspect`` field lines); ``angle_deg`` is measured from
+    the pixel axis towards increasing rows.  The shape is symmetric about ``centre``.
+    """
+    half = (length_d - 1) * d_r / 2
+    rr, cc = np.mgrid[:shape[0], :shape[1]].astype(float)
+    y = rr - centre[0]
+    x = (cc - centre[1]) / aspect
+    ux, uy = math.cos(math.radians(angle_deg)), math.sin(math.radians(angle_deg))
+    t = np.clip(x * ux + y * uy, -half, half)
+    return (np.hypot(x - t * ux, y - t * uy) <= d_r / 2).astype(np.uint8)
+
+
+def final_cog_box(img, row, col):
+    """The box the growth rule ends with for a single convex image: start box, or image +- 1."""
+    hr, hc, _, _ = cog_box_limits()
+    rr, cc = np.nonzero(img)
+    return (min(row - hr, rr.min() - 1), max(row + hr, rr.max() + 1),
+            min(col - hc, cc.min() - 1), max(col + hc, cc.max() + 1))
 
 
 def test_fig3_centre_uses_six_runs_and_one_centre_charge():
@@ -66,13 +89,121 @@ def test_chord_off_picture_raises_without_clip_and_not_with_clip():
 
 
 def test_cog_reads_box_and_charges_cog_pixel():
-    """The centre of gravity reads the whole box through the port, one cog_pixel each."""
+    """On a round marker the box does not grow: exactly the starting box is read, one cog_pixel each."""
     img = draw_markers([(100.3, 200.6)])
     port = ArrayPort(img)
     ch = cog_centre(port, 100, 200)
     hr, hc = math.ceil(D_R), math.ceil(D_C)
-    assert port.counts["cog_pixel"] == (2 * hr + 1) * (2 * hc + 1)
+    assert port.counts["cog_pixel"] == port.reads == (2 * hr + 1) * (2 * hc + 1)
     assert abs(ch.row - 100.3) < 0.3 and abs(ch.col - 200.6) < 0.3
+
+
+STREAK = (100.3, 200.6)
+DIAG = draw_streak(STREAK, 3.0, 35.0)
+
+
+def test_cog_of_blurred_streak_is_its_centroid_and_chords_are_not():
+    """On a diagonal streak 3 d long the centre of gravity is within half a pixel, the chords are not."""
+    rr, cc = np.nonzero(DIAG)
+    assert cc.max() - cc.min() + 1 > 2 * math.ceil(D_C) + 1   # longer than the starting box
+    p = (int(rr[0]), int(cc[0]))     # the first white pixel in raster order: one end of the streak
+    ch = cog_centre(ArrayPort(DIAG), *p)
+    assert (ch.row, ch.col) == pytest.approx((rr.mean(), cc.mean()), abs=1e-9)
+    assert math.hypot(ch.row - STREAK[0], ch.col - STREAK[1]) < 0.5
+    assert (ch.height, ch.width) == (rr.max() - rr.min() + 1, cc.max() - cc.min() + 1)
+    chords = chord_centre(ArrayPort(DIAG), *p, *run_limits())
+    assert math.hypot(chords.row - STREAK[0], chords.col - STREAK[1]) > 0.5
+
+
+@settings(max_examples=25, deadline=None)
+@given(st.floats(0, 1))
+def test_cog_of_streak_does_not_depend_on_first_point(u):
+    """From any white point of the streak the same whole image is summed."""
+    rr, cc = np.nonzero(DIAG)
+    k = int(u * (len(rr) - 1))
+    ch = cog_centre(ArrayPort(DIAG), int(rr[k]), int(cc[k]))
+    assert (ch.row, ch.col) == pytest.approx((rr.mean(), cc.mean()), abs=1e-9)
+
+
+@pytest.mark.parametrize("angle", [0.0, 35.0, 90.0, 150.0])
+def test_cog_charge_is_the_final_box_area(angle):
+    """Every pixel of the final box is read once and charged one cog_pixel, nothing else."""
+    img = draw_streak(STREAK, 3.0, angle)
+    rr, cc = np.nonzero(img)
+    p = (int(rr[-1]), int(cc[-1]))
+    port = ArrayPort(img)
+    cog_centre(port, *p)
+    r0, r1, c0, c1 = final_cog_box(img, *p)
+    assert port.counts["cog_pixel"] == port.reads == (r1 - r0 + 1) * (c1 - c0 + 1)
+    assert set(port.counts) == {"cog_pixel"}
+
+
+def test_cog_on_the_host_charges_pixels_read_times_cog_pixel():
+    """On the emulated host the time used is the pixels read times the cost of cog_pixel."""
+    from vme_sim.clock import Clock
+    from vme_sim.costs import CostTable
+    from vme_sim.framestore import Framestore
+    from vme_sim.host import Host
+    from vme_sim.video import field_start_ns
+
+    fs = Framestore()
+    fs.write(0, DIAG * 255)
+    costs = CostTable.from_ms(cog_pixel=0.013)
+    host = Host(fs, Clock(field_start_ns(1)), costs)
+    port = host.port(0, 0, 0, field_start_ns(2), "late")
+    rr, cc = np.nonzero(DIAG)
+    ch = cog_centre(port, int(rr[0]), int(cc[0]))
+    r0, r1, c0, c1 = final_cog_box(DIAG, int(rr[0]), int(cc[0]))
+    assert port.reads == port.counts["cog_pixel"] == (r1 - r0 + 1) * (c1 - c0 + 1)
+    assert port.elapsed_ns == port.reads * 13_000
+    assert (ch.row, ch.col) == pytest.approx((rr.mean(), cc.mean()), abs=1e-9)
+
+
+def test_cog_leaves_out_a_neighbour_in_the_box():
+    """A second marker inside the box but not touching the first is read, not summed."""
+    alone = draw_markers([(100.0, 200.0)])
+    both = draw_markers([(100.0, 200.0), (100.0, 214.0)])   # 14 px apart: 2.5 px gap
+    assert both[100, 206:209].tolist() == [0, 0, 0]
+    ra, ca = np.nonzero(alone)
+    ch = cog_centre(ArrayPort(both), 100, 195)
+    assert (ch.row, ch.col) == pytest.approx((ra.mean(), ca.mean()), abs=1e-9)
+    joined = draw_markers([(100.0, 200.0), (100.0, 210.0)])  # touching: one image
+    rj, cj = np.nonzero(joined)
+    ch = cog_centre(ArrayPort(joined), 100, 195)
+    assert (ch.row, ch.col) == pytest.approx((rj.mean(), cj.mean()), abs=1e-9)
+
+
+def test_cog_box_stops_at_its_limit():
+    """A streak longer than the limit is cut off there: the box is at most limit x limit."""
+    img = draw_streak((128.0, 192.0), 9.0, 0.0)
+    _, _, max_r, max_c = cog_box_limits(max_diameters=4.0)
+    assert (max_r, max_c) == (math.ceil(4 * D_R), math.ceil(4 * D_C))
+    port = ArrayPort(img)
+    ch = cog_centre(port, 128, 192, max_diameters=4.0)
+    assert port.counts["cog_pixel"] == (2 * math.ceil(D_R) + 1) * max_c
+    assert ch.width == max_c and abs(ch.col - 192.0) <= 0.5
+
+
+def test_cog_at_the_edge_clips_or_faults():
+    """A streak running off the picture: with clip the box stops at the edge, without it faults."""
+    img = draw_streak((5.0, 100.0), 3.0, 90.0)     # vertical, cut by the top edge
+    with pytest.raises(IndexError):
+        cog_centre(ArrayPort(img), 5, 100)
+    port = ArrayPort(img)
+    ch = cog_centre(port, 5, 100, clip=True)
+    rr, cc = np.nonzero(img)
+    assert (ch.row, ch.col) == pytest.approx((rr.mean(), cc.mean()), abs=1e-9)
+    hr = math.ceil(D_R)
+    # the starting box, the top side refused at the edge, then one per line grown downwards
+    assert port.counts["bounds_check"] == 1 + 1 + (rr.max() + 1 - (5 + hr))
+
+
+@pytest.mark.parametrize("kw", [{"max_diameters": 0.0}, {"max_diameters": float("nan")},
+                                {"diameter_rows": -1.0}, {"aspect": 0}])
+def test_cog_rejects_bad_sizes(kw):
+    """Sizes must be finite numbers > 0; the message names the parameter."""
+    with pytest.raises(ValueError, match=next(iter(kw))):
+        cog_centre(ArrayPort(draw_markers([(100.0, 200.0)])), 100, 200, **kw)
 
 
 def test_diameter_check_charged_and_rejects_small():
