@@ -3,8 +3,9 @@
 The error of a found marker is the Euclidean distance between the reported
 centre and the true centre in (field line, pixel) units:
 ``sqrt((row - true_row)**2 + (col - true_col)**2)``, a field line and a pixel
-counting as one unit each even though a field line is 2.25 times taller than
-a pixel is wide on the picture.  A marker that is visible in the truth but
+counting as one unit each even though on the picture a field line is 1.125
+times as tall as a pixel is wide (:data:`fir.lattice.FIELD_ASPECT`, twice the
+frame's 0.5625 pixels per frame line).  A marker that is visible in the truth but
 not reported lowers its found rate; a marker absent from the truth (``None``)
 does not count towards the found rate (a report of it is counted as a false
 find).  Nothing is kept per field except the first 100 failed fields.
