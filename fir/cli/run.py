@@ -193,7 +193,8 @@ def execute(args: argparse.Namespace, scene: Any, program: Any) -> int:
         for i, rec in enumerate(rig.run(program, n, log=args.log), start=1):
             summary.add(rec)
             if accuracy is not None and not rec.skipped:
-                accuracy.add(rec.truth, _with_error(rec), rec.field)
+                truth = {m: rec.truth.get(m) for m in program.plan.markers}
+                accuracy.add(truth, _with_error(rec), rec.field)
             progress(i, n, every=0)
     except OSError as exc:
         raise UsageError(f"--log: cannot write {args.log} ({exc.strerror or exc})") from None
