@@ -453,6 +453,24 @@ def _concat(a: Blobs, b: Blobs) -> Blobs:
                  names=tuple(a.names) + tuple(b.names))
 
 
+_WEIGHTS: dict = {}
+
+
+def _instant_weights(i0, i1, w, m: int) -> np.ndarray:
+    """Weights of the m sampled instants whose sum gives the time average (cached)."""
+    key = (i0.tobytes(), i1.tobytes(), w.tobytes(), m)
+    wi = _WEIGHTS.get(key)
+    if wi is None:
+        wi = np.zeros(m)
+        half = w * (0.5 / w.sum())
+        wi[i0] += half
+        wi[i1] += half
+        wi.setflags(write=False)
+        if len(_WEIGHTS) < 256:
+            _WEIGHTS[key] = wi
+    return wi
+
+
 def _truth(mk: Blobs, i0, i1, w, parity: int) -> dict[str, list[float] | None]:
     """Time-averaged centres (field coordinates) of the markers over the pieces.
 
@@ -464,13 +482,11 @@ def _truth(mk: Blobs, i0, i1, w, parity: int) -> dict[str, list[float] | None]:
         return {name: None for name in names}
     vis = mk.visible
     if vis.all():
-        wi = np.zeros(mk.row.shape[0])
-        half = w * (0.5 / w.sum())
-        wi[i0] += half
-        wi[i1] += half
-        rows = np.round((wi @ mk.row - parity) * 0.5, 4).tolist()
-        cols = np.round(wi @ mk.col, 4).tolist()
-        return {name: [r, c] for name, r, c in zip(names, rows, cols)}
+        wi = _instant_weights(i0, i1, w, mk.row.shape[0])
+        rows = (wi @ mk.row).tolist()
+        cols = (wi @ mk.col).tolist()
+        return {name: [round((r - parity) * 0.5, 4), round(c, 4)]
+                for name, r, c in zip(names, rows, cols)}
     vis = np.asarray(vis, bool)
     ww = w[:, None] * (vis[i0] & vis[i1])
     tot = ww.sum(axis=0)
