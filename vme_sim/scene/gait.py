@@ -118,8 +118,22 @@ class GaitParams:
         above and below the markers' edges (1.025 m with the defaults).
     marker_diameter_m : float or None
         Marker diameter; ``None`` is 1/25 of the picture height (the paper).
-    brightness, background : float
-        Analogue video level of the markers and of everything else, 0..1.
+    brightness : float
+        Analogue video level of a marker that covers a pixel for the whole
+        exposure, in units of full white (2.0; any finite value > 0).
+        Retroreflective markers lit from the camera's direction are brighter
+        than the white level: the camera saturates at 1.0, so a marker above
+        1 still crosses the digitiser's threshold (level 0.5) where it covers
+        a pixel for part of the exposure only, and a blurred marker stays a
+        streak (paper, Discussion: fast markers blur, they do not vanish).
+        The paper gives no levels, only that the exposure is to be adjusted
+        carefully.  With the interline camera's 40 ms exposure the level
+        matters: at 1.0 the swinging foot's markers vanish from about one
+        field in ten; from about 2.5 up, the heel's and malleolus's streaks
+        touch in some swing fields.  2.0 (a pixel covered for a quarter of
+        the exposure is white) lies between; see docs/scenes.md.
+    background : float
+        Analogue video level of everything else, 0..1 (0.05).
     """
 
     thigh_m: float = 0.44
@@ -138,7 +152,7 @@ class GaitParams:
     variability: float = 0.02
     picture_height_m: float | None = None
     marker_diameter_m: float | None = None
-    brightness: float = 1.0
+    brightness: float = 2.0
     background: float = 0.05
 
     def __post_init__(self) -> None:
@@ -171,10 +185,12 @@ class GaitParams:
             if v is not None and (isinstance(v, bool) or not isinstance(v, (int, float))
                                   or not math.isfinite(v) or v <= 0):
                 raise ValueError(f"{name} must be None or a finite number > 0, got {v!r}")
-        for name in ("brightness", "background"):
-            v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, (int, float)) or not 0 <= v <= 1:
-                raise ValueError(f"{name} must be a level between 0 and 1, got {v!r}")
+        v = self.brightness
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v <= 0:
+            raise ValueError(f"brightness must be a finite level > 0 (1 = white), got {v!r}")
+        v = self.background
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not 0 <= v <= 1:
+            raise ValueError(f"background must be a level between 0 and 1, got {v!r}")
 
     def to_json(self) -> dict[str, Any]:
         """Plain JSON form (tuples become lists)."""
