@@ -171,11 +171,16 @@ def test_host_time_equals_priced_counts(fields):
 
 
 def test_exclusion_worst_case_counts():
-    """gait6's two-marker foot matrix of n points costs n - 1 exclusion checks in the worst case."""
+    """gait6's two-marker foot matrix of n points, excluding k earlier markers, costs n*k + n - 1 checks.
+
+    Every point may be white and is tested against the k excluded earlier markers; every point
+    after the first marker is also tested against that marker's area.
+    """
     from fir.check import worst_case_counts
     plan = matrices.load_plan("gait6")
     foot = next(s for s in plan.matrices if len(s.markers) == 2)
-    assert worst_case_counts(plan)["exclusion_check"] == foot.matrix.n_points - 1
+    n, k = foot.matrix.n_points, len(foot.exclude)
+    assert worst_case_counts(plan)["exclusion_check"] == n * k + (n - 1)
 
 
 # -- rotation (claim 5) ------------------------------------------------------------------------

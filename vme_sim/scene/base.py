@@ -34,7 +34,9 @@ class Blobs:
     tilt_deg, tilt_axis_deg : ndarray of float, shape (k, n)
         Rotation out of the image plane and the direction of its axis.
     brightness : ndarray of float, shape (k, n)
-        Analogue video level of the object, 0 (black) to 1 (white).
+        Analogue video level the object would give a pixel it covers for the whole exposure,
+        0 (black) upwards; above 1 the sensor saturates, so an over-exposed marker (a
+        retro-reflector lit from the camera) stays white even when motion blur spreads it.
     visible : ndarray of bool, shape (k, n)
         False where the object is hidden (a marker covered, a light off).
     names : tuple of str, length n
