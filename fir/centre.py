@@ -246,7 +246,8 @@ def cog_centre(port, row: int, col: int, diameter_rows: float = DEFAULT_DIAMETER
     rr = rr.ravel()
     cc = cc.ravel()
     got = read(rr, cc, op="cog_pixel")
-    white = set(zip(rr[got].tolist(), cc[got].tolist()))   # white pixels read, not yet in the object
+    # white pixels read and not (yet) found to belong to P's image
+    white = set(zip(rr[got].tolist(), cc[got].tolist()))
     obj = _Object()
     if (row, col) in white:
         white.discard((row, col))
@@ -320,7 +321,7 @@ class _Object:
         return any((r + dr, c + dc) in px for dr in (-1, 0, 1) for dc in (-1, 0, 1))
 
     def fill(self, seeds, white: set) -> None:
-        """Add ``seeds`` and every pixel of ``white`` 8-connected to them (taken out of ``white``)."""
+        """Add ``seeds`` and the pixels of ``white`` 8-connected to them (taken out of ``white``)."""
         stack = list(seeds)
         for p in stack:
             white.discard(p)

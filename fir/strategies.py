@@ -208,13 +208,14 @@ class TrackingStrategy:
     with the tracking window): recovery took 53 fields from the first field
     the trochanter was missed (field 38) to the field it was found again
     (field 90, 38 fields after it reappeared), with 5 lower markers rejected
-    on the way (thigh, shank, malleolus and the two foot markers, one
-    field each; the last three by a bus error, their chains running off the
-    bottom of the picture); the trochanter was then right in every field (109 of the 147
-    fields after it reappeared in the 200-field run, all the rest before
-    recovery; none wrong).  With ``verify=0`` the scan took the thigh for
-    the trochanter 16 fields after it was first missed, and the trochanter
-    was wrong in 46 of the 47 fields after it reappeared (100-field run).
+    on the way (thigh, shank, malleolus and the two foot markers, one field
+    each; the last three by a bus error, their chains running off the bottom
+    of the picture); the trochanter was then right in every field (109 of
+    the 147 fields after it reappeared in the 200-field run, all the rest
+    before recovery; none wrong).  With ``verify=0`` the scan took the thigh
+    for the trochanter 16 fields after it was first missed, and the
+    trochanter was wrong in 46 of the 47 fields after it reappeared
+    (100-field run).
     ``verify=1`` gave the same as 2 here.  These numbers move with the
     plan's worst case (which sets ``points_per_field``) and the scene.
 
@@ -327,8 +328,8 @@ class TrackingStrategy:
                 self._cursor = k
                 res.failed = head.failed
                 return None
-            ok = head.failed is None and all(
-                head.centres.get(nm) is not None for s in self._head.matrices[1:] for nm in s.markers)
+            ok = head.failed is None and all(head.centres.get(nm) is not None
+                                             for s in self._head.matrices[1:] for nm in s.markers)
             if ok:
                 return self._chain(port, pos, head)
             self.rejected += 1
