@@ -248,7 +248,8 @@ def _search_general(port, spec: MatrixSpec, ctx: _Ctx, rows, cols, excluded) -> 
             port.charge("bounds_check", n - done_full)
             done_full = n
     tail = done_full - seg_start
-    names = _assign(spec, found, rows[0] - spec.matrix.rows[0], cols[0] - spec.matrix.cols[0])
+    names = _assign(spec, found, rows[0] - spec.matrix.rows[0], cols[0] - spec.matrix.cols[0],
+                    ctx.aspect)
     centres = {name: None for name in markers}
     probes = {name: 0 for name in markers}
     for j, (pos, name) in enumerate(zip(found, names)):
@@ -262,8 +263,12 @@ def _search_general(port, spec: MatrixSpec, ctx: _Ctx, rows, cols, excluded) -> 
     return MatrixResult(centres, probes)
 
 
-def _assign(spec: MatrixSpec, found, ref_row, ref_col) -> list[str]:
-    """Names for the found centres: nearest expected positions, else the order found."""
+def _assign(spec: MatrixSpec, found, ref_row, ref_col, aspect: float) -> list[str]:
+    """Names for the found centres: nearest expected positions, else the order found.
+
+    Distances are taken on the picture: columns are divided by ``aspect`` (pixels per field
+    line of a round object) so that a pixel and a field line weigh what they measure.
+    """
     markers = spec.markers
     if spec.expect is None or len(found) == 0:
         return list(markers[:len(found)])
@@ -272,7 +277,7 @@ def _assign(spec: MatrixSpec, found, ref_row, ref_col) -> list[str]:
     for perm in itertools.permutations(range(len(markers)), len(found)):
         cost = 0.0
         for f, j in zip(found, perm):
-            cost += (f[0] - exp[j][0]) ** 2 + ((f[1] - exp[j][1]) / 1.125) ** 2
+            cost += (f[0] - exp[j][0]) ** 2 + ((f[1] - exp[j][1]) / aspect) ** 2
         if cost < best_cost:
             best, best_cost = perm, cost
     return [markers[j] for j in best]

@@ -401,8 +401,11 @@ def exclusion_comparison(gf: GaitFields, costs: CostTable, seed: int, name: str 
     rj, rs = run_fields(joint, gf, costs), run_fields(sep, gf, costs)
     fj = joint.matrices[foot_i]
     fs = sep.matrices[foot_i:foot_i + len(mats)]
+    # the foot matrix on its own (its tests against earlier markers' areas left out: alone, the
+    # plan has no earlier marker)
+    alone = {k: v for k, v in foot.items() if k != "exclude"}
     wj = price_ns(worst_case_counts(parse_plan({"name": "j", "matrix": [
-        dict(foot, anchor="fixed", offset=[0, 0], clear_anchor=False)],
+        dict(alone, anchor="fixed", offset=[0, 0], clear_anchor=False)],
         "defaults": data.get("defaults", {})}, "j")), costs)
     return {"joint_points": fj.matrix.n_points, "split_points": [s.matrix.n_points for s in fs],
             "joint_worst_ns": worst_ns(joint, costs), "split_worst_ns": worst_ns(sep, costs),
