@@ -1,0 +1,63 @@
+"""The whole reproduction runs, writes its files, and follows the cost table."""
+
+import json
+
+import pytest
+
+from vme_sim.costs import CostTable
+
+from fir.reproduce.claims import STATUSES
+from fir.reproduce.runner import EXPERIMENTS, reproduce
+
+
+@pytest.fixture(scope="module")
+def quick_run(tmp_path_factory):
+    out = tmp_path_factory.mktemp("reproduction")
+    return out, reproduce(out, quick=True)
+
+
+def test_every_experiment_gives_claims_with_honest_statuses(quick_run):
+    """Each claim has the required keys and one of the three statuses."""
+    out, results = quick_run
+    claims = results["claims"]
+    ids = [c["id"] for c in claims]
+    assert len(ids) == len(set(ids)) >= len(EXPERIMENTS)
+    for c in claims:
+        assert {"id", "claim", "paper", "emulator", "status", "note"} <= set(c)
+        assert c["status"] in STATUSES
+        assert c["note"].strip()
+    assert results["costs_ms"]["probe"] == 0.1
+
+
+def test_files_written_and_figures_exist(quick_run):
+    """report.md and results.json are written, and every figure named in them exists."""
+    out, results = quick_run
+    written = json.loads((out / "results.json").read_text())
+    assert [(c["id"], c["status"], c["emulator"]) for c in written["claims"]] == \
+        [(c["id"], c["status"], c["emulator"]) for c in results["claims"]]
+    report = (out / "report.md").read_text()
+    for name in results["figures"]:
+        assert (out / name).stat().st_size > 1000, name
+        assert f"]({name})" in report
+    for c in results["claims"]:
+        for name in c["figures"]:
+            assert name in results["figures"]
+
+
+def test_cost_table_moves_the_figures(tmp_path):
+    """With probe = 0.05 ms the budget claim says 400 points and the capacity doubles."""
+    base = reproduce(tmp_path / "a", only=("budget", "capacity"), quick=True)
+    fast = reproduce(tmp_path / "b", costs=CostTable.parse("probe=0.05"), only=("budget", "capacity"),
+                     quick=True)
+    b0 = {c["id"]: c for c in base["claims"]}
+    b1 = {c["id"]: c for c in fast["claims"]}
+    assert b0["budget-points"]["data"]["budget_probes"] == 200
+    assert b1["budget-points"]["data"]["budget_probes"] == 400
+    assert b0["budget-points"]["status"] == "reproduced"
+    assert b1["budget-points"]["status"] == "differs"
+    a0 = b0["capacity-arithmetic"]["data"]["area_fraction_3_markers_d2"]
+    a1 = b1["capacity-arithmetic"]["data"]["area_fraction_3_markers_d2"]
+    assert a1 == pytest.approx(2 * a0)
+    w0 = b0["capacity-search"]["data"]["systematic_worst_case"]
+    w1 = b1["capacity-search"]["data"]["systematic_worst_case"]
+    assert w1[3] > 1.8 * w0[3]
