@@ -606,21 +606,37 @@ def section_scaling(trace_fields, trace_truths, trace_scene, plan, n: int, repea
             "sizes_not_scaled": unscaled, "systematic_fraction": SYSTEMATIC_FRACTION}
 
 
-def profile_analysis(fields, plan, costs, passes: int = 20, top: int = 15) -> str:
-    """cProfile of the FIR analysis on stored fields (host port): top by cumulative and own time."""
+def _profile(fn, title: str, top: int) -> str:
     prof = cProfile.Profile()
     prof.enable()
-    for _ in range(passes):
-        replay_host(FirProgram(plan), fields, costs)
+    fn()
     prof.disable()
     buf = io.StringIO()
     st = pstats.Stats(prof, stream=buf).strip_dirs()
-    buf.write(f"cProfile: FirProgram('gait6') via HostPort, {passes} passes over {len(fields)} "
-              f"stored fields\n\n-- by cumulative time --\n")
+    buf.write(f"{title}\n\n-- by cumulative time --\n")
     st.sort_stats("cumulative").print_stats(top)
     buf.write("-- by own time --\n")
     st.sort_stats("tottime").print_stats(top)
     return buf.getvalue()
+
+
+def profile_analysis(fields, plan, costs, passes: int = 20, top: int = 15) -> str:
+    """cProfile of the FIR analysis on stored fields (host port): top by cumulative and own time."""
+    def work():
+        for _ in range(passes):
+            replay_host(FirProgram(plan), fields, costs)
+    return _profile(work, f"cProfile: FirProgram('gait6') via HostPort, {passes} passes over "
+                          f"{len(fields)} stored fields", top)
+
+
+def profile_pipeline(scene, plan, costs, n: int, passes: int = 5, top: int = 15) -> str:
+    """cProfile of the whole rig (Rig.run) on the trace: top by cumulative and own time."""
+    def work():
+        for _ in range(passes):
+            for _rec in Rig(scene, costs=costs).run(FirProgram(plan), n):
+                pass
+    return _profile(work, f"cProfile: Rig(TraceScene).run(FirProgram('gait6')), {passes} passes "
+                          f"over {n} fields", top)
 
 
 # ----------------------------------------------------------------------------------------------
@@ -852,7 +868,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="fields of the short memory run (default 1,000; quick 300)")
     p.add_argument("--no-memory", action="store_true", help="skip section 4 (the memory runs)")
     p.add_argument("--profile", action="store_true",
-                   help="also print a cProfile of the FIR analysis on stored fields")
+                   help="also print a cProfile of the FIR analysis on stored fields and of "
+                        "the whole rig")
     p.add_argument("--memory-child", type=_positive_int, default=None, help=argparse.SUPPRESS)
     p.add_argument("--log", default=None, help=argparse.SUPPRESS)
     return p
@@ -910,7 +927,10 @@ def main(argv: list[str] | None = None) -> int:
     say("5. scaling ...")
     scal = section_scaling(fields, truths, trace_scene, plan, n_scaling, args.repeat,
                            QUICK_SIZE_FACTORS if q else SIZE_FACTORS, costs, say)
-    profile_text = profile_analysis(fields, plan, costs, passes=3 if q else 20) if args.profile else None
+    profile_text = None
+    if args.profile:
+        profile_text = (profile_analysis(fields, plan, costs, passes=3 if q else 20) + "\n"
+                        + profile_pipeline(trace_scene, plan, costs, n, passes=1 if q else 5))
     s = summarise(machine, pin, an, pipe, mem, scal, args)
     if args.json:
         if profile_text:
