@@ -21,20 +21,33 @@ _MAX_FAILED = 100
 
 
 class _Stat:
-    __slots__ = ("expected", "found", "sq", "max", "false")
+    __slots__ = ("expected", "found", "sq", "max", "false", "wrong")
 
     def __init__(self) -> None:
         self.expected = 0
         self.found = 0
+        self.wrong = 0
         self.sq = 0.0
         self.max = 0.0
         self.false = 0
 
 
 class MarkerAccuracy:
-    """Accumulate, field by field, how often and how well each marker was found."""
+    """Accumulate, field by field, how often and how well each marker was found.
 
-    def __init__(self) -> None:
+    Parameters
+    ----------
+    tolerance : float, optional
+        A find farther than this from the true centre (field units) is also counted as
+        ``wrong`` (another object found in the marker's place); ``correct_rate`` is then the
+        share of visible fields in which the marker was found within it.  Typically half a
+        marker diameter.  ``None`` (default) counts no find as wrong.
+    """
+
+    def __init__(self, tolerance: float | None = None) -> None:
+        if tolerance is not None and not (isinstance(tolerance, (int, float)) and tolerance > 0):
+            raise ValueError(f"tolerance must be a number > 0 or None, got {tolerance!r}")
+        self.tolerance = tolerance
         self._stats: dict[str, _Stat] = {}
         self._failed: list[dict] = []
         self._n_failed = 0
@@ -75,6 +88,8 @@ class MarkerAccuracy:
             st.sq += e * e
             if e > st.max:
                 st.max = e
+            if self.tolerance is not None and e > self.tolerance:
+                st.wrong += 1
         reason = result.get("failed")
         if reason:
             self._n_failed += 1
@@ -85,7 +100,8 @@ class MarkerAccuracy:
         """``{"markers": {name: {found_rate, error_px_rms, error_px_max, ...}}, "failed_fields", ...}``.
 
         ``found_rate`` is found / visible (None when never visible); the
-        errors are over found markers (None when none was found).
+        errors are over found markers (None when none was found).  With a
+        ``tolerance``, ``wrong`` and ``correct_rate`` are added.
         """
         markers = {}
         for name, st in self._stats.items():
@@ -95,5 +111,9 @@ class MarkerAccuracy:
                 "error_px_max": st.max if st.found else None,
                 "visible": st.expected, "found": st.found, "false_finds": st.false,
             }
+            if self.tolerance is not None:
+                markers[name]["wrong"] = st.wrong
+                markers[name]["correct_rate"] = ((st.found - st.wrong) / st.expected
+                                                 if st.expected else None)
         return {"fields": self._fields, "markers": markers, "failed_fields": list(self._failed),
                 "failed_count": self._n_failed}

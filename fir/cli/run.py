@@ -188,7 +188,8 @@ def execute(args: argparse.Namespace, scene: Any, program: Any) -> int:
               seed=args.seed)
     n = _fields(args, scene)
     summary = RunSummary(costs)
-    accuracy = MarkerAccuracy() if isinstance(program, FirProgram) else None
+    accuracy = (MarkerAccuracy(tolerance=program.plan.marker_diameter / 2)
+                if isinstance(program, FirProgram) else None)
     try:
         for i, rec in enumerate(rig.run(program, n, log=args.log), start=1):
             summary.add(rec)
@@ -266,16 +267,17 @@ def _print_text(s: dict, rig: Rig, program: Any) -> None:
     if s["errors"]:
         w(f"  errors:         {s['errors']} fields ended with a bus error or deadline\n")
     if "markers" in s:
-        w(f"  markers ({s['plan']}, strategy {s['strategy']}), errors in (field line, pixel) units:\n")
-        w(f"    {'marker':<12} {'found':>7} {'rms':>6} {'max':>6}\n")
+        w(f"  markers ({s['plan']}, strategy {s['strategy']}), errors in (field line, pixel) units;\n"
+          f"  'right' = found within half a diameter of the true centre:\n")
+        w(f"    {'marker':<12} {'found':>7} {'right':>7} {'rms':>6} {'max':>6}\n")
         for name, m in s["markers"].items():
             if m["found_rate"] is None:
                 w(f"    {name:<12} never visible\n")
             elif m["error_px_rms"] is None:
                 w(f"    {name:<12} {100 * m['found_rate']:6.1f}%\n")
             else:
-                w(f"    {name:<12} {100 * m['found_rate']:6.1f}% {m['error_px_rms']:6.2f} "
-                  f"{m['error_px_max']:6.2f}\n")
+                w(f"    {name:<12} {100 * m['found_rate']:6.1f}% {100 * m['correct_rate']:6.1f}% "
+                  f"{m['error_px_rms']:6.2f} {m['error_px_max']:6.2f}\n")
         failed = s.get("failed_fields", [])
         if failed:
             n_failed = s.get("failed_fields_count", len(failed))
