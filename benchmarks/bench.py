@@ -143,9 +143,17 @@ def machine_info() -> dict:
         info["opencv"] = cv2.__version__
     except ImportError:
         pass
+    import fir
     info["commit"] = _git("rev-parse", "HEAD")
-    status = _git("status", "--porcelain", "--", "vme_sim", "fir")
-    info["library_tree_clean"] = None if status is None else status == ""
+    lib = Path(vme_sim.__file__).resolve().parents[1]
+    info["library_from"] = str(lib)
+    info["library_modified"] = None
+    info["library_tree_clean"] = None
+    if lib == ROOT and Path(fir.__file__).resolve().parents[1] == ROOT:
+        status = _git("status", "--porcelain", "--", "vme_sim", "fir")
+        if status is not None:
+            info["library_modified"] = [ln[3:] for ln in status.splitlines()]
+            info["library_tree_clean"] = status == ""
     return info
 
 
@@ -709,9 +717,12 @@ def print_text(s: dict, profile_text: str | None) -> None:
     w("FIR / emulated-rig speed benchmark\n")
     w(f"  machine:  {m['cpu_model']}, {m['cores']} cores; Python {m['python']}, numpy {m['numpy']}, "
       f"scipy {m['scipy'] or 'absent'}, opencv {m['opencv'] or 'absent'}\n")
-    w(f"  commit:   {m['commit'] or 'unknown'}"
-      + ("" if m["library_tree_clean"] in (None, True) else " (vme_sim/ or fir/ modified in the working tree)")
-      + "\n")
+    w(f"  commit:   {m['commit'] or 'unknown'}")
+    if m["library_tree_clean"] is None:
+        w(f" (library imported from {m['library_from']}, not this checkout)")
+    elif not m["library_tree_clean"]:
+        w(f" with uncommitted changes to {', '.join(m['library_modified'])}")
+    w("\n")
     w("  pinned:   " + (f"to CPU {pin['cpu']} (os.sched_setaffinity; {pin['cpus_allowed_before']} "
                         f"allowed before)\n" if pin["pinned"] else f"no ({pin['why']})\n"))
     w(f"  each figure: median of {s['repeat']} repetitions (after one warm-up), methods "
