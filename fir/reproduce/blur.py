@@ -41,7 +41,8 @@ from vme_sim.clock import Clock
 from vme_sim.framestore import Framestore
 from vme_sim.host import Host
 from vme_sim.rig import FieldInfo, FieldRecord, Rig
-from vme_sim.scene.gait import GaitScene
+from vme_sim.digimax import Digimax
+from vme_sim.scene.gait import GaitParams, GaitScene
 from vme_sim.video import FIELD_NS, field_start_ns
 
 from fir.lattice import FIELD_ASPECT
@@ -342,10 +343,16 @@ def _min_distance_d(records, a: str, b: str, d_rows: float, d_cols: float) -> fl
     return best
 
 
+def _vanish_length_d() -> float:
+    """Streak length, in marker diameters, beyond which no pixel of it reaches the threshold."""
+    p = GaitParams()
+    return p.brightness / (Digimax().threshold / 255 - p.background)
+
+
 ISOLATED_D = 2.5
 """A marker counts as isolated in a field when no other marker's truth lies within this many
-diameters (per axis): the centre-of-gravity box (up to about 1.5 diameters from the centre)
-and the other marker's image (half a diameter) cannot then meet."""
+diameters (per axis): a round image (half a diameter from its centre) and a neighbour's cannot
+then touch, even with a diameter of blur between them, so P's image holds one marker only."""
 
 
 def _isolated(stats: dict, records, names, d_rows: float, d_cols: float) -> dict[str, Any]:
@@ -457,9 +464,12 @@ def _claims(ctx, data, fields, refused, fig_err, fig_img, n_fast, d_rows: float 
               f"{_fmt(b['rms_px'])}/{_fmt(b['max_px'])} with a 2 ms shutter. Blur also loses "
               f"markers: {100 * lost[0]:.0f} % of the visible foot markers were not found "
               f"(or taken for another marker) under the interline sensor against "
-              f"{100 * lost[1]:.0f} % with the shutter; a streak longer than about twice the "
-              f"diameter stays below the threshold everywhere and vanishes (the scene's "
-              f"markers are at level 1.0 on a 0.05 background, threshold 128/255). "
+              f"{100 * lost[1]:.0f} % with the shutter; a streak longer than about "
+              f"{_vanish_length_d():.1f} diameters stays below the threshold everywhere and "
+              f"vanishes (the scene's markers are at level {GaitParams().brightness:g} on a "
+              f"{GaitParams().background:g} background, threshold {Digimax().threshold}/255: a "
+              f"pixel must be covered for a fraction (threshold - background) / level of the "
+              f"exposure). "
               f"Misidentified finds (nearer another marker's truth; the plan's doing, not the "
               f"centre's) are left out of the errors. Criterion: interline rms at least 1.5 "
               f"times the shutter's and its maximum at least 1 unit larger."
@@ -485,11 +495,14 @@ def _claims(ctx, data, fields, refused, fig_err, fig_img, n_fast, d_rows: float 
                   f"it needs {il['cog_time_ms']['mean']:.1f} ms a field (min "
                   f"{il['cog_time_ms']['min']:.1f}) against {budget_ms:g} ms"),
         status="reproduced" if (better and slow) else "differs",
-        note=(f"The centre of gravity reads a box of 2*ceil(d)+1 lines by 2*ceil(d*aspect)+1 "
-              f"pixels around the first white point and charges `cog_pixel` "
-              f"({ctx.costs.cog_pixel_ns / 1e6:g} ms) for each. Its accuracy is measured on the "
-              f"same stored fields with the deadline taken away (the host's port and cost table "
-              f"on a framestore nothing overwrites); its time is what the host charged: mean "
+        note=(f"The centre of gravity starts from a box of 2*ceil(d)+1 lines by 2*ceil(d*aspect)+1 "
+              f"pixels around the first white point P and grows it a line or a column at a time "
+              f"while a side of the box still holds a pixel of P's image (the white pixels "
+              f"8-connected to P), up to 6 diameters a side; it averages P's image only and "
+              f"charges `cog_pixel` ({ctx.costs.cog_pixel_ns / 1e6:g} ms) for every pixel of the "
+              f"final box, so a streak costs more than a round marker. Its accuracy is measured "
+              f"on the same stored fields with the deadline taken away (the host's port and cost "
+              f"table on a framestore nothing overwrites); its time is what the host charged: mean "
               f"{il['cog_time_ms']['mean']:.1f} ms, max {il['cog_time_ms']['max']:.1f} ms per "
               f"field, {il['cog_fields_over_budget']} of {fields} fields over {budget_ms:g} ms. "
               f"On the rig itself it reached the deadline in {il['cog_rig_deadline_fields']} of "
@@ -497,25 +510,19 @@ def _claims(ctx, data, fields, refused, fig_err, fig_img, n_fast, d_rows: float 
               f"field. Chords on the rig took {il['chord_time_ms']['mean']:.1f} ms (max "
               f"{il['chord_time_ms']['max']:.1f}). Slow markers, centre of gravity: rms "
               f"{_fmt(il['cog_slow']['rms_px'])}, chords {_fmt(il['chords_slow']['rms_px'])}. "
-              f"The box reaches up to about 1.5 diameters from a marker's centre (P can lie anywhere "
-              f"in the marker), and in this trace the heel came within "
-              f"{il['heel_malleolus_min_d']:.2f} diameters of the malleolus, centre to centre, "
-              f"so part of a neighbour's image can fall in the box and pull the centre of "
-              f"gravity towards it. On the foot finds with no other marker within "
-              f"{ISOLATED_D:g} diameters the centre of gravity has rms "
-              f"{_fmt(il['cog_fast_isolated']['rms_px'])} / max "
+              f"The fastest foot images here are streaks up to "
+              f"{il['round_fast']['max_width_px']} pixels wide and "
+              f"{il['round_fast']['max_height_lines']} lines tall; the chord construction assumes "
+              f"an image symmetric about its midlines, which a diagonal streak is not. In this "
+              f"trace the heel came within {il['heel_malleolus_min_d']:.2f} diameters of the "
+              f"malleolus, centre to centre; where the two images touch, P's image holds both. On "
+              f"the foot finds with no other marker within {ISOLATED_D:g} diameters the centre of "
+              f"gravity has rms {_fmt(il['cog_fast_isolated']['rms_px'])} / max "
               f"{_fmt(il['cog_fast_isolated']['max_px'])} (n = {il['cog_fast_isolated']['n']}) "
               f"against the chords' {_fmt(il['chords_fast_isolated']['rms_px'])} / "
               f"{_fmt(il['chords_fast_isolated']['max_px'])} (n = "
-              f"{il['chords_fast_isolated']['n']}): the larger cause is the box itself. It holds a "
-              f"round marker whatever point of it P is (+-{math.ceil(d_rows)} lines, "
-              f"+-{math.ceil(d_cols)} pixels), but a streak is longer - up to "
-              f"{il['round_fast']['max_width_px']} pixels wide and "
-              f"{il['round_fast']['max_height_lines']} lines tall among the fastest foot images "
-              f"here - and P, the first matrix point to hit it, often lies near one end, so the "
-              f"box cuts the streak off and pulls the centre of gravity towards P. The paper "
-              f"does not say over which pixels its centre of gravity would be taken; one over the "
-              f"whole blurred image would need a larger box and more time still."
+              f"{il['chords_fast_isolated']['n']}). The paper does not say over which pixels its "
+              f"centre of gravity would be taken; this is one reasonable rule."
               + ("" if better else " The centre of gravity is not better here: its rms is not "
                                    "below the chords'.")
               + ("" if slow else " It is not too slow under this cost table: some fields fit.")),
