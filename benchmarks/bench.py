@@ -21,10 +21,12 @@ slow patch of a noisy machine hits all of them and the ratios hold):
    (optional libraries, see ``benchmarks/requirements.txt``; a method whose
    library is missing is skipped and the output says so), each with its
    centre error against the truth next to FIR's.
-4. Peak memory (``ru_maxrss``) of a long run (90,000 fields, 30 minutes of
-   video; ``--long-fields`` shortens it) against a short one (1,000 fields),
-   each in a fresh subprocess, with ``--log`` to a temporary file, on the
-   synthetic gait scene.
+4. Peak memory of a long run (90,000 fields, 30 minutes of video;
+   ``--long-fields`` shortens it) against a short one (1,000 fields), each in
+   a fresh subprocess, with ``--log`` to a temporary file, on the synthetic
+   gait scene.  The child's own peak is ``VmHWM`` from ``/proc/self/status``
+   (``ru_maxrss`` is reported too, but on Linux it carries the parent's size
+   over ``fork`` and ``execve``).
 5. How the cost grows with the number of markers (prefixes of gait6) and
    with the marker size (gait scenes with a smaller or larger marker and
    gait6 scaled to match).
@@ -422,11 +424,32 @@ def memory_child(n: int, log: str) -> None:
         summary.add(rec)
     dt = time.perf_counter() - t0
     maxrss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
-    mb = maxrss / 2 ** 20 if sys.platform == "darwin" else maxrss / 1024   # bytes vs KiB
+    ru_mb = maxrss / 2 ** 20 if sys.platform == "darwin" else maxrss / 1024   # bytes vs KiB
+    hwm = _vm_hwm_mb()
     s = summary.to_json()
-    print(json.dumps({"fields": n, "peak_rss_mb": mb, "seconds": dt, "fields_per_s": n / dt,
+    print(json.dumps({"fields": n, "peak_rss_mb": hwm if hwm is not None else ru_mb,
+                      "peak_rss_source": "VmHWM" if hwm is not None else "ru_maxrss",
+                      "ru_maxrss_mb": ru_mb, "seconds": dt, "fields_per_s": n / dt,
                       "log_mb": os.path.getsize(log) / 2 ** 20, "overruns": s["overruns"],
                       "errors": s["errors"]}))
+
+
+def _vm_hwm_mb() -> float | None:
+    """This process's own peak RSS (Linux ``VmHWM``), or None where /proc has no such line.
+
+    On Linux ``getrusage(RUSAGE_SELF).ru_maxrss`` is not the child's own peak:
+    the high-water mark survives ``fork`` and ``execve``, so a child started
+    by this (large) benchmark process reports at least the parent's resident
+    size at the fork.  ``VmHWM`` belongs to the memory map made by ``execve``
+    and so measures the child alone.  Both are reported.
+    """
+    try:
+        for line in Path("/proc/self/status").read_text().splitlines():
+            if line.startswith("VmHWM:"):
+                return int(line.split()[1]) / 1024
+    except (OSError, ValueError, IndexError):
+        pass
+    return None
 
 
 def run_memory_child(n: int, tmp: str, say) -> dict:
@@ -670,6 +693,9 @@ def summarise(machine, pin, an, pipe, mem, scal, args) -> dict:
     if mem is not None:
         out.update({"peak_rss_mb_short": mem["short"]["peak_rss_mb"],
                     "peak_rss_mb_long": mem["long"]["peak_rss_mb"],
+                    "peak_rss_source": mem["long"]["peak_rss_source"],
+                    "ru_maxrss_mb_short": mem["short"]["ru_maxrss_mb"],
+                    "ru_maxrss_mb_long": mem["long"]["ru_maxrss_mb"],
                     "short_fields": mem["short"]["fields"], "long_fields": mem["long"]["fields"],
                     "long_shortened": mem["shortened"], "memory_growth_mb": mem["growth_mb"],
                     "memory_flat": mem["flat"],
@@ -771,11 +797,14 @@ def print_text(s: dict, profile_text: str | None) -> None:
       f"wrong marker {_f(fn['wrong_marker_rate'], '{:.1%}')}\n\n")
 
     mem = s["memory"]
-    w("4. Peak memory (ru_maxrss of a fresh process; Rig(GaitScene).run(FirProgram('gait6')) "
-      "with a log to a temporary file)\n")
+    w("4. Peak memory of a fresh process running Rig(GaitScene).run(FirProgram('gait6')) with a "
+      "log to a temporary file\n")
     if mem is None:
         w("   skipped (--no-memory)\n\n")
     else:
+        w(f"   peak RSS = the child's {mem['long']['peak_rss_source']}; its getrusage ru_maxrss "
+          f"({mem['short']['ru_maxrss_mb']:.1f} and {mem['long']['ru_maxrss_mb']:.1f} MB) also "
+          f"counts this parent's size at the fork on Linux\n")
         w(f"   {mem['short']['fields']:>6} fields: {mem['short']['peak_rss_mb']:.1f} MB   "
           f"{mem['long']['fields']:>6} fields: {mem['long']['peak_rss_mb']:.1f} MB   "
           f"growth {mem['growth_mb']:+.1f} MB ({mem['growth_kb_per_1000_fields']:+.2f} kB per 1000 "
@@ -934,7 +963,11 @@ def main(argv: list[str] | None = None) -> int:
     mem = None
     if not args.no_memory:
         say("4. memory ...")
-        mem = section_memory(short_fields, long_fields, say)
+        try:
+            mem = section_memory(short_fields, long_fields, say)
+        except RuntimeError as exc:
+            sys.stderr.write(f"bench.py: error: {exc}\n")
+            return 1
     say("5. scaling ...")
     scal = section_scaling(fields, truths, trace_scene, plan, n_scaling, args.repeat,
                            QUICK_SIZE_FACTORS if q else SIZE_FACTORS, costs, say)
