@@ -5,7 +5,9 @@ scans left and right along P's line to the marker's edges h1 and h2; at
 their midpoint it scans up and down to the edges v1 and v2; at their
 midpoint M it scans horizontally once more.  The midpoint of that last chord
 is the centre.  Every pixel is read through the port (six ``port.run``
-calls) and ``centre`` is charged once.
+calls, or three ``port.run2`` calls that read the same pixels in the same
+order on a port offering the fast verbs, see :mod:`fir.port`) and ``centre``
+is charged once.
 
 Midpoints.  The scans run along whole pixels, so the column of the vertical
 scan and the line of the last horizontal scan are the *integer* midpoints
@@ -43,6 +45,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .lattice import DEFAULT_DIAMETER_ROWS, FIELD_ASPECT
+from .port import fast_verbs
 
 __all__ = ["Chords", "chord_centre", "cog_centre", "cog_box_limits", "diameter_ok", "run_limits",
            "COG_MAX_DIAMETERS"]
@@ -102,6 +105,9 @@ def chord_centre(port, row: int, col: int, limit_rows: int = 21, limit_cols: int
     Chords
         The centre (float row, float col) and the two diameters measured.
     """
+    fv = fast_verbs(port)
+    if fv is not None:
+        return _chords2(fv[1], port, row, col, limit_rows, limit_cols, clip)
     run = port.run
     if clip:
         h, w = port.shape
@@ -123,6 +129,28 @@ def chord_centre(port, row: int, col: int, limit_rows: int = 21, limit_cols: int
         mr = row + ((down - up) >> 1)
         left2 = run(mr, mc, 0, -1, limit_cols)
         right2 = run(mr, mc, 0, 1, limit_cols)
+    port.charge("centre", 1)
+    return Chords(row + (down - up) / 2, mc + (right2 - left2) / 2, up + down + 1,
+                  left2 + right2 + 1)
+
+
+def _chords2(run2, port, row: int, col: int, limit_rows: int, limit_cols: int,
+             clip: bool) -> Chords:
+    """:func:`chord_centre` through the port's ``run2``: the same six runs, three calls."""
+    if clip:
+        h, w = port.shape
+        port.charge("bounds_check", 6)
+        left, right = run2(row, col, True, min(limit_cols, col), min(limit_cols, w - 1 - col))
+        mc = col + ((right - left) >> 1)
+        up, down = run2(row, mc, False, min(limit_rows, row), min(limit_rows, h - 1 - row))
+        mr = row + ((down - up) >> 1)
+        left2, right2 = run2(mr, mc, True, min(limit_cols, mc), min(limit_cols, w - 1 - mc))
+    else:
+        left, right = run2(row, col, True, limit_cols, limit_cols)
+        mc = col + ((right - left) >> 1)
+        up, down = run2(row, mc, False, limit_rows, limit_rows)
+        mr = row + ((down - up) >> 1)
+        left2, right2 = run2(mr, mc, True, limit_cols, limit_cols)
     port.charge("centre", 1)
     return Chords(row + (down - up) / 2, mc + (right2 - left2) / 2, up + down + 1,
                   left2 + right2 + 1)

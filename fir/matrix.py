@@ -35,6 +35,7 @@ Figs 4 and 6.
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass, field
 from typing import Union
@@ -260,6 +261,11 @@ class SearchMatrix:
     def place(self, ref_row: int, ref_col: int) -> tuple[np.ndarray, np.ndarray]:
         """Absolute points (rows, cols) for a reference point, in scan order."""
         return self.rows + ref_row, self.cols + ref_col
+
+    @functools.cached_property
+    def offsets(self) -> tuple[tuple[int, ...], tuple[int, ...]]:
+        """The offsets (rows, cols) as tuples of Python ints, for a fast lookup of one point."""
+        return tuple(self.rows.tolist()), tuple(self.cols.tolist())
 
 
 def build_matrix(shape: Shape, lattice: Lattice, order: str = "raster",

@@ -36,8 +36,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .centre import Chords, chord_centre, cog_centre, diameter_ok, run_limits
+from .centre import Chords, _chords2, chord_centre, cog_centre, diameter_ok, run_limits
 from .plan import MatrixSpec, Plan
+from .port import fast_verbs
 
 __all__ = ["MatrixResult", "FieldResult", "search_matrix", "run_plan", "failure_reason"]
 
@@ -150,14 +151,20 @@ def search_matrix(port, spec: MatrixSpec, ref_row: int, ref_col: int, ctx: _Ctx 
             raise ValueError("search_matrix needs plan= (or ctx=)")
         ctx = _ctx(plan)
     m = spec.matrix
+    markers = spec.markers
+    # one marker, nothing to exclude, no checks (the common case)
+    simple = (len(markers) == 1 and not spec.bounds_check and not spec.diameter_check
+              and not m.is_arc and not excluded)
+    fv = fast_verbs(port)
+    if fv is not None and (simple or not (spec.bounds_check or m.is_arc)):
+        ref_row, ref_col = int(ref_row), int(ref_col)
+        if simple:
+            return _search_fast(port, fv, spec, ctx, ref_row, ref_col)
+        return _search_general(port, spec, ctx, None, None, excluded, fv, ref_row, ref_col)
     rows = m.rows + ref_row
     cols = m.cols + ref_col
-    n = len(rows)
-    markers = spec.markers
-    want = len(markers)
-    # fast path: one marker, nothing to exclude, no checks (the common case)
-    if (want == 1 and not spec.bounds_check and not spec.diameter_check and not m.is_arc
-            and not excluded):
+    if simple:
+        n = len(rows)
         i = port.scan(rows, cols)
         name = markers[0]
         if i < 0:
@@ -170,10 +177,33 @@ def search_matrix(port, spec: MatrixSpec, ref_row: int, ref_col: int, ctx: _Ctx 
     return _search_general(port, spec, ctx, rows, cols, excluded)
 
 
-def _search_general(port, spec: MatrixSpec, ctx: _Ctx, rows, cols, excluded) -> MatrixResult:
-    n = len(rows)
+def _search_fast(port, fv, spec: MatrixSpec, ctx: _Ctx, ref_row: int, ref_col: int
+                 ) -> MatrixResult:
+    """The common case through the port's fast verbs: one ``scan_at``, then the centre."""
+    m = spec.matrix
+    name = spec.markers[0]
+    i = fv[0](m, ref_row, ref_col)
+    if i < 0:
+        return MatrixResult({name: None}, {name: m.n_points})
+    orow, ocol = m.offsets
+    r, c = ref_row + orow[i], ref_col + ocol[i]
+    if spec.helper:
+        return MatrixResult({name: (float(r), float(c))}, {name: i + 1})
+    if spec.centre == "cog":
+        ch = cog_centre(port, r, c, ctx.d_r, ctx.aspect, clip=spec.bounds_check)
+    else:
+        ch = _chords2(fv[1], port, r, c, ctx.lim_r, ctx.lim_c, spec.bounds_check)
+    return MatrixResult({name: (ch.row, ch.col)}, {name: i + 1})
+
+
+def _search_general(port, spec: MatrixSpec, ctx: _Ctx, rows, cols, excluded, fv=None,
+                    ref_row: int = 0, ref_col: int = 0) -> MatrixResult:
     markers = spec.markers
     want = len(markers)
+    if fv is not None:
+        # fast verbs (no bounds check, no arc): the matrix's own points, scanned in place
+        return _search_general_fast(port, spec, ctx, excluded, fv, ref_row, ref_col)
+    n = len(rows)
     if spec.bounds_check:
         h, w = port.shape
         full = np.flatnonzero((rows >= 0) & (rows < h) & (cols >= 0) & (cols < w))
@@ -250,6 +280,81 @@ def _search_general(port, spec: MatrixSpec, ctx: _Ctx, rows, cols, excluded) -> 
     tail = done_full - seg_start
     names = _assign(spec, found, rows[0] - spec.matrix.rows[0], cols[0] - spec.matrix.cols[0],
                     ctx.aspect)
+    centres = {name: None for name in markers}
+    probes = {name: 0 for name in markers}
+    for j, (pos, name) in enumerate(zip(found, names)):
+        centres[name] = pos
+        probes[name] = seg_probes[j]
+    missing = [nm for nm in markers if centres[nm] is None]
+    if missing:
+        probes[missing[0]] += tail
+    elif found:
+        probes[names[-1]] += tail
+    return MatrixResult(centres, probes)
+
+
+def _search_general_fast(port, spec: MatrixSpec, ctx: _Ctx, excluded, fv, ref_row: int,
+                         ref_col: int) -> MatrixResult:
+    """:func:`_search_general` without bounds checks or arc points, through ``scan_at``.
+
+    The same reads, charges and results as the general loop (which it mirrors
+    step by step).
+    """
+    m = spec.matrix
+    scan_at, run2 = fv
+    orow, ocol = m.offsets
+    n = m.n_points
+    markers = spec.markers
+    want = len(markers)
+    found: list[tuple[float, float]] = []
+    seg_probes: list[int] = []
+    areas: list[tuple[float, float, float, float]] = []   # (row, col, radius_rows, radius_cols)
+    er_r = spec.exclusion_radius * ctx.d_r
+    er_c = spec.exclusion_radius * ctx.d_c
+    if excluded:
+        areas.extend((float(a[0]), float(a[1]), er_r, er_c) for a in excluded)
+    min_h = spec.diameter_check * ctx.d_r
+    min_w = spec.diameter_check * ctx.d_c
+    cog = spec.centre == "cog"
+    start = 0
+    done = 0             # points considered so far
+    seg_start = 0
+    while start < n and len(found) < want:
+        k = scan_at(m, ref_row, ref_col, start)
+        if k < 0:
+            done = n
+            break
+        done = start = k + 1
+        r, c = ref_row + orow[k], ref_col + ocol[k]
+        hit = False
+        for (ar, ac, rr, rc) in areas:
+            port.charge("exclusion_check", 1)
+            if ((r - ar) / rr) ** 2 + ((c - ac) / rc) ** 2 <= 1.0:
+                hit = True
+                break
+        if hit:
+            continue
+        if spec.helper:
+            found.append((float(r), float(c)))
+        else:
+            if cog:
+                ch = cog_centre(port, r, c, ctx.d_r, ctx.aspect, clip=False)
+            else:
+                ch = _chords2(run2, port, r, c, ctx.lim_r, ctx.lim_c, False)
+            if spec.diameter_check and not diameter_ok(port, ch, min_h, min_w):
+                areas.append((ch.row, ch.col, ch.height / 2 + 1, ch.width / 2 + 1))
+                continue
+            found.append((ch.row, ch.col))
+            areas.append((ch.row, ch.col, er_r, er_c))
+        seg_probes.append(done - seg_start)
+        seg_start = done
+    return _name_found(spec, ctx, found, seg_probes, done - seg_start, ref_row, ref_col)
+
+
+def _name_found(spec: MatrixSpec, ctx: _Ctx, found, seg_probes, tail: int, ref_row, ref_col
+                ) -> MatrixResult:
+    markers = spec.markers
+    names = _assign(spec, found, ref_row, ref_col, ctx.aspect)
     centres = {name: None for name in markers}
     probes = {name: 0 for name in markers}
     for j, (pos, name) in enumerate(zip(found, names)):

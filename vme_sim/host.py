@@ -10,7 +10,18 @@ advancing the clock:
   including the first white one; point ``i`` is read at ``now + i*cost``;
 * ``run``: ``pixel`` for each pixel read, the terminating black one included;
 * ``read``: ``op`` (default ``pixel``) for each point;
-* ``charge(op, count)``: ``count * cost(op)``.
+* ``charge(op, count)``: ``count * cost(op)``;
+* ``scan_at(points, ref_row, ref_col, start)``: exactly ``scan`` of the
+  points ``points.rows + ref_row``, ``points.cols + ref_col`` from index
+  ``start`` on (same charges, same times);
+* ``run2(row, col, horizontal, limit_neg, limit_pos)``: exactly the two
+  runs to the left and right (or up and down) of (row, col), one after the
+  other (same charges, same times, one event each).
+
+The last two are the fast verbs of :mod:`fir.port`: while the memory does
+not change under the reads (:meth:`Framestore.stable`), they read the
+memory's bytes with no numpy call per point; otherwise they fall back on
+``scan`` and ``run``, which read every point at its own virtual time.
 
 Field coordinates (row, col) map to memory line ``2*row + parity``.  A read
 outside the memory raises :class:`vme_sim.errors.BusError` after charging
@@ -43,6 +54,34 @@ OVERRUN_MODES: tuple[str, ...] = ("abandon", "late", "skip")
 
 _H = FIELD_ROWS
 _W = FIELD_COLS
+
+_POINTS: dict[int, tuple] = {}
+"""Per point set given to :meth:`HostPort.scan_at` (by id, holding the object): its
+offsets as arrays, as flat offsets in a field line of ``_W`` pixels, and its extent."""
+_POINTS_MAX = 4096
+
+
+def _points_entry(points) -> tuple:
+    """``(points, rows, cols, flat, rmin, rmax, cmin, cmax, n)`` of a point set (cached)."""
+    rows = np.asarray(points.rows)
+    cols = np.asarray(points.cols)
+    if rows.ndim != 1 or rows.shape != cols.shape:
+        raise ValueError(f"points.rows and points.cols must be 1-D of one length, got shapes "
+                         f"{rows.shape} and {cols.shape}")
+    rows = rows.astype(np.intp)
+    cols = cols.astype(np.intp)
+    n = len(rows)
+    if n:
+        rmin, rmax = int(rows.min()), int(rows.max())
+        cmin, cmax = int(cols.min()), int(cols.max())
+    else:
+        rmin = rmax = cmin = cmax = 0
+    entry = (points, rows, cols, (rows * _W + cols).tolist(), rmin, rmax, cmin, cmax, n)
+    if not (np.asarray(points.rows).flags.writeable or np.asarray(points.cols).flags.writeable):
+        if len(_POINTS) >= _POINTS_MAX:
+            _POINTS.clear()
+        _POINTS[id(points)] = entry
+    return entry
 
 
 class Host:
@@ -147,8 +186,9 @@ class HostPort:
     """
 
     __slots__ = ("_fs", "_clock", "_cost", "_abandon", "_events", "_c_data", "_c_seen",
-                 "_c_from", "_c_until", "memory", "parity", "field", "deadline_ns", "overrun",
-                 "counts", "reads", "torn_reads", "deadline_hit", "start_ns")
+                 "_c_from", "_c_until", "_c_buf", "_pixel_ns", "memory", "parity", "field",
+                 "deadline_ns", "overrun", "counts", "reads", "torn_reads", "deadline_hit",
+                 "start_ns")
 
     def __init__(self, host: Host, memory: int, parity: int, field: int, deadline_ns: int,
                  overrun: str, events: list | None) -> None:
@@ -172,6 +212,8 @@ class HostPort:
         self._c_seen = -1
         self._c_from = 0
         self._c_until = 0
+        self._c_buf: memoryview | None = None    # _c_data as flat bytes (for the fast verbs)
+        self._pixel_ns = self._cost["pixel"]
 
     # -- protocol ------------------------------------------------------------------
     @property
@@ -233,9 +275,27 @@ class HostPort:
         st = self._fs.stable(self.memory, self.parity, t_lo, t_hi)
         if st is None:
             return None
+        if st[0] is not self._c_data:
+            self._c_buf = None
         self._c_data, self._c_seen, self._c_until = st
         self._c_from = t_lo
         return st[0], st[1]
+
+    def _bytes(self, t_lo: int, t_hi: int) -> memoryview | None:
+        """The field's lines as flat bytes (row-major) if they do not change over [t_lo, t_hi].
+
+        A memoryview of the framestore's array, not a copy.
+        """
+        if self._c_data is None or not (self._c_from <= t_lo and t_hi < self._c_until):
+            if self._stable(t_lo, t_hi) is None:
+                return None
+        b = self._c_buf
+        if b is None:
+            d = self._c_data
+            if not d.flags.c_contiguous:
+                d = np.ascontiguousarray(d)
+            b = self._c_buf = memoryview(d).cast("B")
+        return b
 
     def _get(self, rows: np.ndarray, cols: np.ndarray, now: int, c: int):
         n = len(rows)
@@ -400,6 +460,173 @@ class HostPort:
             raise self._bus(row + drow * (m + 1), col + dcol * (m + 1))
         raise self._deadline("pixel", m)
 
+    def scan_at(self, points, ref_row: int, ref_col: int, start: int = 0,
+                op: str = "probe") -> int:
+        """``scan`` of a fixed point set placed at (ref_row, ref_col), from point ``start`` on.
+
+        Exactly ``scan(points.rows[start:] + ref_row, points.cols[start:] + ref_col, op)``
+        -- the same points read at the same virtual times, the same charges, events
+        and errors -- except that the index returned counts from the first point of
+        ``points``: the first white point's index (``>= start``), or -1.
+
+        ``points`` is any object with 1-D integer arrays ``rows`` and ``cols`` (a
+        :class:`fir.matrix.SearchMatrix`); when both are read-only the port keeps
+        their flat offsets, so the arrays must not change afterwards.  While the
+        memory is stable over the points' read times and every point lies inside,
+        they are read one by one from the memory's bytes, with no numpy call.
+        """
+        e = _POINTS.get(id(points))
+        if e is None or e[0] is not points:
+            e = _points_entry(points)
+        n = e[8]
+        if start.__class__ is not int:
+            if isinstance(start, bool) or not isinstance(start, (int, np.integer)) or start < 0:
+                raise ValueError(f"start must be a whole number >= 0, got {start!r}")
+            start = int(start)
+        elif start < 0:
+            raise ValueError(f"start must be a whole number >= 0, got {start!r}")
+        m = n - start
+        if m <= 0:
+            return -1
+        c = self._cost.get(op) if op.__class__ is str else None
+        if c is None:
+            c = self._cost_of(op)
+        now = self._clock.now_ns
+        if (0 <= ref_row + e[4] and ref_row + e[5] < _H and 0 <= ref_col + e[6]
+                and ref_col + e[7] < _W and not (self._abandon and c
+                                                  and c * m > self.deadline_ns - now)):
+            t_hi = now + c * (m - 1)
+            if self._c_buf is not None and self._c_from <= now and t_hi < self._c_until:
+                buf = self._c_buf
+            else:
+                buf = self._bytes(now, t_hi)
+            if buf is not None:
+                base = ref_row * _W + ref_col
+                flat = e[3]
+                i = start
+                while i < n:
+                    if buf[base + flat[i]]:
+                        break
+                    i += 1
+                used = i - start + 1 if i < n else m
+                if c:
+                    self._clock.advance(used * c)
+                self.counts[op] += used
+                self.reads += used
+                if self._c_seen > self.field:
+                    self.torn_reads += used
+                if self._events is not None:
+                    self._events.append((now, c, used, op, self.field))
+                return i if i < n else -1
+        j = self.scan(e[1][start:] + ref_row, e[2][start:] + ref_col, op)
+        return j + start if j >= 0 else -1
+
+    def run2(self, row: int, col: int, horizontal: bool, limit_neg: int,
+             limit_pos: int) -> tuple[int, int]:
+        """Both runs along a line through (row, col): ``(neg, pos)`` white pixels.
+
+        Exactly ``run(row, col, 0, -1, limit_neg)`` then ``run(row, col, 0, 1,
+        limit_pos)`` (``horizontal``), or with steps (-1, 0) and (1, 0) (vertical):
+        the same pixels read at the same virtual times, the same charges, events and
+        errors (the second run is not made when the first raises).  While the memory
+        is stable, each run is one search of the memory's bytes; a run that would
+        leave the memory, or a deadline or a change of the memory during the runs,
+        is left to :meth:`run`.
+
+        With a ``pixel`` cost above zero the framestore may be asked to write the
+        next fields a little earlier than the two runs would (the span of both
+        limits is checked at once); what every read sees is the same.
+        """
+        if limit_neg < 0 or limit_pos < 0:
+            raise ValueError(f"limit must be >= 0, got {limit_neg if limit_neg < 0 else limit_pos!r}")
+        c = self._pixel_ns
+        now = self._clock.now_ns
+        total = limit_neg + limit_pos
+        if (0 <= row < _H and 0 <= col < _W and row.__class__ is int and col.__class__ is int
+                and limit_neg.__class__ is int and limit_pos.__class__ is int
+                and not (self._abandon and c and c * total > self.deadline_ns - now)):
+            t_hi = now + c * (total - 1) if total else now
+            if self._c_buf is not None and self._c_from <= now and t_hi < self._c_until:
+                buf = self._c_buf
+            else:
+                buf = self._bytes(now, t_hi)
+            if buf is not None:
+                base = row * _W + col
+                neg = pos = 0
+                ok = True
+                # each run is searched as far as the memory goes; one that would run off
+                # it without meeting a black pixel is left to run() and its bus error
+                if horizontal:
+                    if limit_neg:
+                        a = limit_neg if limit_neg <= col else col
+                        j = buf[base - a:base].tobytes().rfind(0)
+                        if j >= 0:
+                            neg = a - 1 - j
+                        elif a == limit_neg:
+                            neg = a
+                        else:
+                            ok = False
+                    if limit_pos and ok:
+                        a = limit_pos if col + limit_pos < _W else _W - 1 - col
+                        j = buf[base + 1:base + 1 + a].tobytes().find(0)
+                        if j >= 0:
+                            pos = j
+                        elif a == limit_pos:
+                            pos = a
+                        else:
+                            ok = False
+                else:
+                    if limit_neg:
+                        a = limit_neg if limit_neg <= row else row
+                        if a:
+                            stop = base - _W * (a + 1)
+                            j = buf[base - _W:stop if stop >= 0 else None:-_W].tobytes().find(0)
+                        else:
+                            j = -1
+                        if j >= 0:
+                            neg = j
+                        elif a == limit_neg:
+                            neg = a
+                        else:
+                            ok = False
+                    if limit_pos and ok:
+                        a = limit_pos if row + limit_pos < _H else _H - 1 - row
+                        j = buf[base + _W:base + _W * (a + 1):_W].tobytes().find(0)
+                        if j >= 0:
+                            pos = j
+                        elif a == limit_pos:
+                            pos = a
+                        else:
+                            ok = False
+                if ok:
+                    counts = self.counts
+                    torn = self._c_seen > self.field
+                    ev = self._events
+                    if limit_neg:
+                        used = neg + 1 if neg < limit_neg else limit_neg
+                        counts["pixel"] += used
+                        self.reads += used
+                        if torn:
+                            self.torn_reads += used
+                        if ev is not None:
+                            ev.append((now, c, used, "pixel", self.field))
+                        if c:
+                            now = self._clock.advance(used * c)
+                    if limit_pos:
+                        used = pos + 1 if pos < limit_pos else limit_pos
+                        counts["pixel"] += used
+                        self.reads += used
+                        if torn:
+                            self.torn_reads += used
+                        if ev is not None:
+                            ev.append((now, c, used, "pixel", self.field))
+                        if c:
+                            self._clock.advance(used * c)
+                    return neg, pos
+        if horizontal:
+            return self.run(row, col, 0, -1, limit_neg), self.run(row, col, 0, 1, limit_pos)
+        return self.run(row, col, -1, 0, limit_neg), self.run(row, col, 1, 0, limit_pos)
+
     def read(self, rows, cols, op: str = "pixel") -> np.ndarray:
         """Read every point (bool array of shape (n,), True = white), charging ``op`` for each.
 
@@ -441,15 +668,24 @@ class HostPort:
         In mode ``"abandon"`` the operations that fit before the deadline are
         charged and :class:`FieldDeadline` is raised for the rest.
         """
-        c = self._cost_of(op)
-        if isinstance(count, bool) or not isinstance(count, (int, np.integer)) or count < 0:
-            raise ValueError(f"count must be a whole number >= 0, got {count!r}")
-        count = int(count)
-        if not count:
+        c = self._cost.get(op) if op.__class__ is str else None
+        if c is None:
+            c = self._cost_of(op)
+        if count.__class__ is not int:
+            if isinstance(count, bool) or not isinstance(count, (int, np.integer)) or count < 0:
+                raise ValueError(f"count must be a whole number >= 0, got {count!r}")
+            count = int(count)
+        elif count <= 0:
+            if count < 0:
+                raise ValueError(f"count must be a whole number >= 0, got {count!r}")
             return
         now = self._clock.now_ns
-        fit = self._fit(now, c)
-        done = count if fit is None or fit >= count else fit
+        done = count
+        if self._abandon and c:
+            room = self.deadline_ns - now
+            fit = room // c if room > 0 else 0
+            if fit < count:
+                done = fit
         if done:
             self._clock.advance(done * c)
             self.counts[op] += done
