@@ -88,15 +88,21 @@ def failure_reason(exc: BaseException) -> str:
 
 
 class _Ctx:
-    """Per-plan constants the hot path needs (computed once)."""
+    """Per-plan constants the hot path needs (computed once).
 
-    __slots__ = ("d_r", "d_c", "lim_r", "lim_c", "aspect")
+    ``simple[i]`` is True for a matrix of one marker with no checks, no arc and
+    nothing to exclude, which :func:`run_plan` scans with the port's fast verbs.
+    """
+
+    __slots__ = ("d_r", "d_c", "lim_r", "lim_c", "aspect", "simple")
 
     def __init__(self, plan: Plan) -> None:
         self.d_r = plan.marker_diameter
         self.d_c = plan.marker_diameter * plan.aspect
         self.aspect = plan.aspect
         self.lim_r, self.lim_c = run_limits(plan.marker_diameter, plan.aspect)
+        self.simple = tuple(len(s.markers) == 1 and not s.bounds_check and not s.diameter_check
+                            and not s.matrix.is_arc and not s.exclude for s in plan.matrices)
 
 
 _CTX_CACHE: dict[int, tuple[Plan, _Ctx]] = {}
@@ -426,6 +432,9 @@ def run_plan(port, plan: Plan, *, first_reference: tuple[float, float] | None = 
     counts = getattr(port, "counts", None)
     has_reads = hasattr(port, "reads")
     stats = res.markers
+    fv = fast_verbs(port)
+    if fv is not None and counts is not None and has_reads:
+        return _run_plan_fast(port, plan, ctx, res, fv, first_reference, start)
     for idx in range(start, len(plan.matrices)):
         spec = plan.matrices[idx]
         if idx == start and first_reference is not None:
@@ -462,6 +471,82 @@ def run_plan(port, plan: Plan, *, first_reference: tuple[float, float] | None = 
         else:
             for nm, p in mr.probes.items():
                 stats[nm] = {"probes": p, "reads": None}
+    return res
+
+
+def _run_plan_fast(port, plan: Plan, ctx: _Ctx, res: FieldResult, fv, first_reference,
+                   start: int) -> FieldResult:
+    """:func:`run_plan`'s loop on a port with the fast verbs, counts and reads.
+
+    The same matrices placed at the same points, the same port calls and the
+    same result; a simple matrix (one marker, no checks) is scanned and centred
+    here without the intermediate objects.
+    """
+    scan_at, run2 = fv
+    charge = port.charge
+    counts = port.counts
+    centres = res.centres
+    stats = res.markers
+    floor = math.floor
+    lim_r, lim_c = ctx.lim_r, ctx.lim_c
+    simple = ctx.simple
+    matrices = plan.matrices
+    for idx in range(start, len(matrices)):
+        spec = matrices[idx]
+        if idx == start and first_reference is not None:
+            ref_r = int(floor(first_reference[0] + 0.0 + 0.5))
+            ref_c = int(floor(first_reference[1] + 0.0 + 0.5))
+        elif spec.anchor == "fixed":
+            ref_r = int(floor(0.0 + spec.offset[0] + 0.5))
+            ref_c = int(floor(0.0 + spec.offset[1] + 0.5))
+        else:
+            a = centres.get(spec.anchor)
+            if a is None:  # the anchor is missing: this matrix cannot be placed
+                for nm in spec.markers:
+                    stats[nm] = {"probes": 0, "reads": 0}
+                continue
+            ref_r = int(floor(a[0] + spec.offset[0] + 0.5))
+            ref_c = int(floor(a[1] + spec.offset[1] + 0.5))
+        p0 = counts["probe"]
+        r0 = port.reads
+        try:
+            if simple[idx]:
+                m = spec.matrix
+                name = spec.markers[0]
+                i = scan_at(m, ref_r, ref_c)
+                if i < 0:
+                    centres[name] = None
+                else:
+                    orow, ocol = m.offsets
+                    r, c = ref_r + orow[i], ref_c + ocol[i]
+                    if spec.helper:
+                        centres[name] = (float(r), float(c))
+                    elif spec.centre == "cog":
+                        ch = cog_centre(port, r, c, ctx.d_r, ctx.aspect, clip=False)
+                        centres[name] = (ch.row, ch.col)
+                    else:
+                        # the chords of Fig. 3, as in fir.centre.chord_centre
+                        left, right = run2(r, c, True, lim_c, lim_c)
+                        mc = c + ((right - left) >> 1)
+                        up, down = run2(r, mc, False, lim_r, lim_r)
+                        mr = r + ((down - up) >> 1)
+                        left, right = run2(mr, mc, True, lim_c, lim_c)
+                        charge("centre", 1)
+                        centres[name] = (r + (down - up) / 2, mc + (right - left) / 2)
+                stats[name] = {"probes": counts["probe"] - p0, "reads": port.reads - r0}
+                continue
+            excl = None
+            if spec.exclude:
+                excl = [centres[x] for x in spec.exclude if centres.get(x) is not None]
+            mr_ = search_matrix(port, spec, ref_r, ref_c, ctx, excluded=excl)
+        except (IndexError, TimeoutError) as exc:
+            res.failed = failure_reason(exc)
+            stats[spec.markers[0]] = {"probes": counts["probe"] - p0, "reads": port.reads - r0}
+            for nm in spec.markers[1:]:
+                stats[nm] = {"probes": 0, "reads": 0}
+            return res
+        centres.update(mr_.centres)
+        _split_stats(stats, mr_.probes, counts["probe"] - p0, port.reads - r0)
     return res
 
 

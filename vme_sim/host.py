@@ -84,6 +84,63 @@ def _points_entry(points) -> tuple:
     return entry
 
 
+def _ends(buf: memoryview, row: int, col: int, horizontal: bool, limit_neg: int,
+          limit_pos: int, _H: int = _H, _W: int = _W) -> tuple[int, int] | None:
+    """White pixels on both sides of (row, col) in a field's bytes, or None.
+
+    None when (row, col) is outside, or when a run would leave the field
+    before meeting a black pixel or its limit (:meth:`HostPort.run` then
+    raises the bus error at the right pixel).
+    """
+    if not (0 <= row < _H and 0 <= col < _W):
+        return None
+    base = row * _W + col
+    neg = pos = 0
+    if horizontal:
+        if limit_neg:
+            a = limit_neg if limit_neg <= col else col
+            j = buf[base - a:base].tobytes().rfind(0)
+            if j >= 0:
+                neg = a - 1 - j
+            elif a == limit_neg:
+                neg = a
+            else:
+                return None
+        if limit_pos:
+            a = limit_pos if col + limit_pos < _W else _W - 1 - col
+            j = buf[base + 1:base + 1 + a].tobytes().find(0)
+            if j >= 0:
+                pos = j
+            elif a == limit_pos:
+                pos = a
+            else:
+                return None
+        return neg, pos
+    if limit_neg:
+        a = limit_neg if limit_neg <= row else row
+        if a:
+            stop = base - _W * (a + 1)
+            j = buf[base - _W:stop if stop >= 0 else None:-_W].tobytes().find(0)
+        else:
+            j = -1
+        if j >= 0:
+            neg = j
+        elif a == limit_neg:
+            neg = a
+        else:
+            return None
+    if limit_pos:
+        a = limit_pos if row + limit_pos < _H else _H - 1 - row
+        j = buf[base + _W:base + _W * (a + 1):_W].tobytes().find(0)
+        if j >= 0:
+            pos = j
+        elif a == limit_pos:
+            pos = a
+        else:
+            return None
+    return neg, pos
+
+
 class Host:
     """The 68000 with its clock and cost table, attached to a framestore.
 
@@ -541,88 +598,55 @@ class HostPort:
             raise ValueError(f"limit must be >= 0, got {limit_neg if limit_neg < 0 else limit_pos!r}")
         c = self._pixel_ns
         now = self._clock.now_ns
-        total = limit_neg + limit_pos
-        if (0 <= row < _H and 0 <= col < _W and row.__class__ is int and col.__class__ is int
-                and limit_neg.__class__ is int and limit_pos.__class__ is int
-                and not (self._abandon and c and c * total > self.deadline_ns - now)):
-            t_hi = now + c * (total - 1) if total else now
-            if self._c_buf is not None and self._c_from <= now and t_hi < self._c_until:
+        if (row.__class__ is int and col.__class__ is int and limit_neg.__class__ is int
+                and limit_pos.__class__ is int):
+            if c == 0:
+                # free pixels (the default table): the runs take no time, no deadline applies
                 buf = self._c_buf
-            else:
-                buf = self._bytes(now, t_hi)
-            if buf is not None:
-                base = row * _W + col
-                neg = pos = 0
-                ok = True
-                # each run is searched as far as the memory goes; one that would run off
-                # it without meeting a black pixel is left to run() and its bus error
-                if horizontal:
-                    if limit_neg:
-                        a = limit_neg if limit_neg <= col else col
-                        j = buf[base - a:base].tobytes().rfind(0)
-                        if j >= 0:
-                            neg = a - 1 - j
-                        elif a == limit_neg:
-                            neg = a
-                        else:
-                            ok = False
-                    if limit_pos and ok:
-                        a = limit_pos if col + limit_pos < _W else _W - 1 - col
-                        j = buf[base + 1:base + 1 + a].tobytes().find(0)
-                        if j >= 0:
-                            pos = j
-                        elif a == limit_pos:
-                            pos = a
-                        else:
-                            ok = False
+                if buf is None or not self._c_from <= now < self._c_until:
+                    buf = self._bytes(now, now)
+                if buf is not None:
+                    ends = _ends(buf, row, col, horizontal, limit_neg, limit_pos)
+                    if ends is not None:
+                        neg, pos = ends
+                        used = (neg + 1 if neg < limit_neg else limit_neg) if limit_neg else 0
+                        used2 = (pos + 1 if pos < limit_pos else limit_pos) if limit_pos else 0
+                        if used or used2:
+                            self.counts["pixel"] += used + used2
+                            self.reads += used + used2
+                            if self._c_seen > self.field:
+                                self.torn_reads += used + used2
+                            ev = self._events
+                            if ev is not None:
+                                if used:
+                                    ev.append((now, 0, used, "pixel", self.field))
+                                if used2:
+                                    ev.append((now, 0, used2, "pixel", self.field))
+                        return ends
+            elif not (self._abandon and c * (limit_neg + limit_pos) > self.deadline_ns - now):
+                total = limit_neg + limit_pos
+                t_hi = now + c * (total - 1) if total else now
+                if self._c_buf is not None and self._c_from <= now and t_hi < self._c_until:
+                    buf = self._c_buf
                 else:
-                    if limit_neg:
-                        a = limit_neg if limit_neg <= row else row
-                        if a:
-                            stop = base - _W * (a + 1)
-                            j = buf[base - _W:stop if stop >= 0 else None:-_W].tobytes().find(0)
-                        else:
-                            j = -1
-                        if j >= 0:
-                            neg = j
-                        elif a == limit_neg:
-                            neg = a
-                        else:
-                            ok = False
-                    if limit_pos and ok:
-                        a = limit_pos if row + limit_pos < _H else _H - 1 - row
-                        j = buf[base + _W:base + _W * (a + 1):_W].tobytes().find(0)
-                        if j >= 0:
-                            pos = j
-                        elif a == limit_pos:
-                            pos = a
-                        else:
-                            ok = False
-                if ok:
-                    counts = self.counts
+                    buf = self._bytes(now, t_hi)
+                ends = None if buf is None else _ends(buf, row, col, horizontal, limit_neg,
+                                                      limit_pos)
+                if ends is not None:
+                    neg, pos = ends
                     torn = self._c_seen > self.field
                     ev = self._events
-                    if limit_neg:
-                        used = neg + 1 if neg < limit_neg else limit_neg
-                        counts["pixel"] += used
-                        self.reads += used
-                        if torn:
-                            self.torn_reads += used
-                        if ev is not None:
-                            ev.append((now, c, used, "pixel", self.field))
-                        if c:
+                    for lim, got in ((limit_neg, neg), (limit_pos, pos)):
+                        if lim:
+                            used = got + 1 if got < lim else lim
+                            self.counts["pixel"] += used
+                            self.reads += used
+                            if torn:
+                                self.torn_reads += used
+                            if ev is not None:
+                                ev.append((now, c, used, "pixel", self.field))
                             now = self._clock.advance(used * c)
-                    if limit_pos:
-                        used = pos + 1 if pos < limit_pos else limit_pos
-                        counts["pixel"] += used
-                        self.reads += used
-                        if torn:
-                            self.torn_reads += used
-                        if ev is not None:
-                            ev.append((now, c, used, "pixel", self.field))
-                        if c:
-                            self._clock.advance(used * c)
-                    return neg, pos
+                    return ends
         if horizontal:
             return self.run(row, col, 0, -1, limit_neg), self.run(row, col, 0, 1, limit_pos)
         return self.run(row, col, -1, 0, limit_neg), self.run(row, col, 1, 0, limit_pos)
