@@ -345,13 +345,25 @@ def _search_general_fast(port, spec: MatrixSpec, ctx: _Ctx, excluded, fv, ref_ro
         else:
             if cog:
                 ch = cog_centre(port, r, c, ctx.d_r, ctx.aspect, clip=False)
-            else:
+                pos = (ch.row, ch.col)
+            elif spec.diameter_check:
                 ch = _chords2(run2, port, r, c, ctx.lim_r, ctx.lim_c, False)
+                pos = (ch.row, ch.col)
+            else:
+                # the chords of Fig. 3, as in fir.centre.chord_centre
+                lim_r, lim_c = ctx.lim_r, ctx.lim_c
+                left, right = run2(r, c, True, lim_c, lim_c)
+                mc = c + ((right - left) >> 1)
+                up, down = run2(r, mc, False, lim_r, lim_r)
+                mr = r + ((down - up) >> 1)
+                left, right = run2(mr, mc, True, lim_c, lim_c)
+                port.charge("centre", 1)
+                pos = (r + (down - up) / 2, mc + (right - left) / 2)
             if spec.diameter_check and not diameter_ok(port, ch, min_h, min_w):
                 areas.append((ch.row, ch.col, ch.height / 2 + 1, ch.width / 2 + 1))
                 continue
-            found.append((ch.row, ch.col))
-            areas.append((ch.row, ch.col, er_r, er_c))
+            found.append(pos)
+            areas.append((pos[0], pos[1], er_r, er_c))
         seg_probes.append(done - seg_start)
         seg_start = done
     return _name_found(spec, ctx, found, seg_probes, done - seg_start, ref_row, ref_col)

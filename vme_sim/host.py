@@ -606,7 +606,32 @@ class HostPort:
                 if buf is None or not self._c_from <= now < self._c_until:
                     buf = self._bytes(now, now)
                 if buf is not None:
-                    ends = _ends(buf, row, col, horizontal, limit_neg, limit_pos)
+                    ends = None
+                    if horizontal and 0 <= row < _H and limit_neg <= col and col + limit_pos < _W:
+                        # the common cases, both runs inside the memory: _ends inlined
+                        base = row * _W + col
+                        neg = pos = 0
+                        if limit_neg:
+                            j = buf[base - limit_neg:base].tobytes().rfind(0)
+                            neg = limit_neg if j < 0 else limit_neg - 1 - j
+                        if limit_pos:
+                            j = buf[base + 1:base + 1 + limit_pos].tobytes().find(0)
+                            pos = limit_pos if j < 0 else j
+                        ends = (neg, pos)
+                    elif (not horizontal and 0 <= col < _W and limit_neg <= row
+                          and row + limit_pos < _H):
+                        base = row * _W + col
+                        neg = pos = 0
+                        if limit_neg:
+                            stop = base - _W * (limit_neg + 1)
+                            j = buf[base - _W:stop if stop >= 0 else None:-_W].tobytes().find(0)
+                            neg = limit_neg if j < 0 else j
+                        if limit_pos:
+                            j = buf[base + _W:base + _W * (limit_pos + 1):_W].tobytes().find(0)
+                            pos = limit_pos if j < 0 else j
+                        ends = (neg, pos)
+                    else:
+                        ends = _ends(buf, row, col, horizontal, limit_neg, limit_pos)
                     if ends is not None:
                         neg, pos = ends
                         used = (neg + 1 if neg < limit_neg else limit_neg) if limit_neg else 0
