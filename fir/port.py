@@ -393,7 +393,8 @@ class ArrayPort:
              limit_pos: int) -> tuple[int, int]:
         """Both runs of a chord through (row, col), ``(neg, pos)``: exactly two ``run`` calls."""
         if limit_neg < 0 or limit_pos < 0:
-            raise ValueError(f"limit must be >= 0, got {limit_neg if limit_neg < 0 else limit_pos!r}")
+            bad = limit_neg if limit_neg < 0 else limit_pos
+            raise ValueError(f"limit must be >= 0, got {bad!r}")
         h, w = self._h, self._w
         if 0 <= row < h and 0 <= col < w:
             buf = self._bytes

@@ -259,7 +259,7 @@ EDGE_COL = st.one_of(st.integers(-3, 9), st.integers(FIELD_COLS - 10, FIELD_COLS
        pts=st.lists(st.tuples(st.integers(-6, 6), st.integers(-8, 8)), max_size=25),
        ref=st.tuples(EDGE_ROW, EDGE_COL), start=st.integers(0, 30))
 def test_host_scan_at_is_scan_of_the_placed_points(seed, times, costs, pts, ref, start):
-    """scan_at is scan of the points placed at the reference, from ``start`` on, charge for charge."""
+    """scan_at is scan of the placed points from ``start`` on, charge for charge."""
     t0 = field_start_ns(1) + round(times[0] * 1e6)
     deadline = field_start_ns(2) if times[1] is None else field_start_ns(1) + round(times[1] * 1e6)
     overrun = "late" if times[1] is None else "abandon"

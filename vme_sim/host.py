@@ -595,7 +595,8 @@ class HostPort:
         limits is checked at once); what every read sees is the same.
         """
         if limit_neg < 0 or limit_pos < 0:
-            raise ValueError(f"limit must be >= 0, got {limit_neg if limit_neg < 0 else limit_pos!r}")
+            bad = limit_neg if limit_neg < 0 else limit_pos
+            raise ValueError(f"limit must be >= 0, got {bad!r}")
         c = self._pixel_ns
         now = self._clock.now_ns
         if (row.__class__ is int and col.__class__ is int and limit_neg.__class__ is int
