@@ -470,7 +470,7 @@ class GaitScene:
         t = np.asarray(t_ns)
         if t.ndim != 1:
             raise ValueError(f"t_ns must be a 1-D array of instants, got shape {t.shape}")
-        if t.size and not np.issubdtype(t.dtype, np.integer):
+        if t.size and t.dtype.kind not in "iu":
             raise TypeError(f"t_ns must hold whole nanoseconds (integer dtype), got {t.dtype}")
         return t.astype(np.int64, copy=False)
 
@@ -490,9 +490,11 @@ class GaitScene:
         i = u.astype(np.intp)
         np.minimum(i, _GRID - 1, out=i)
         v = self._table[i] + (u - i)[:, None] * self._table_step[i]            # (k, 24)
-        da = mod[:, 1:2]
-        row = v[:, 0:6] + da * v[:, 12:18]
-        col = v[:, 6:12] + da * v[:, 18:24] + mod[:, 2:3]
+        # rows and cols with their first-order amplitude change in one operation each
+        # (element by element the same sums as row = v0 + da*v12, col = v6 + da*v18 + m2)
+        rc = v[:, 0:12] + mod[:, 1:2] * v[:, 12:24]
+        row = rc[:, 0:6]
+        col = rc[:, 6:12] + mod[:, 2:3]
         k = len(t)
         const = self._const.get(k)
         if const is None:
