@@ -560,8 +560,10 @@ def _render(b: Blobs, i0, i1, w, parity: int, jitter, background: float) -> tupl
         ext_c = (R * PIXEL_ASPECT).tolist()
     # bounding box of the sampled centres, grown by the ellipse's extent (Python: n is small)
     if allvis:
-        rmin, rmax = row.min(axis=0).tolist(), row.max(axis=0).tolist()
-        cmin, cmax = col.min(axis=0).tolist(), col.max(axis=0).tolist()
+        # a few instants of a few objects: the extremes in Python, exactly numpy's
+        rt, ct = row.T.tolist(), col.T.tolist()
+        rmin, rmax = list(map(min, rt)), list(map(max, rt))
+        cmin, cmax = list(map(min, ct)), list(map(max, ct))
     else:
         rmin = np.where(vis, row, np.inf).min(axis=0).tolist()
         rmax = np.where(vis, row, -np.inf).max(axis=0).tolist()
