@@ -210,7 +210,8 @@ class PlainPort:
 
 
 _POINTS: dict[tuple[int, int], tuple] = {}
-_POINTS_MAX = 4096
+_POINTS_MAX = 256
+"""Point sets kept at most (the cache is emptied when full, bounding its memory)."""
 
 
 def _array_points(points, width: int) -> tuple:

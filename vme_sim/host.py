@@ -58,7 +58,8 @@ _W = FIELD_COLS
 _POINTS: dict[int, tuple] = {}
 """Per point set given to :meth:`HostPort.scan_at` (by id, holding the object): its
 offsets as arrays, as flat offsets in a field line of ``_W`` pixels, and its extent."""
-_POINTS_MAX = 4096
+_POINTS_MAX = 256
+"""Point sets kept at most (the cache is emptied when full, bounding its memory)."""
 
 
 def _points_entry(points) -> tuple:
