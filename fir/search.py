@@ -150,7 +150,9 @@ def search_matrix(port, spec: MatrixSpec, ref_row: int, ref_col: int, ctx: _Ctx 
     ------
     IndexError, TimeoutError
         From the port (a point outside the picture without boundary checks,
-        or the field's deadline).
+        or the field's deadline).  For a matrix of several markers the
+        exception carries ``partial``, a :class:`MatrixResult` of the markers
+        found before it.
     """
     if ctx is None:
         if plan is None:
@@ -278,25 +280,19 @@ def _search_general(port, spec: MatrixSpec, ctx: _Ctx, rows, cols, excluded, fv=
                 areas.append((ch.row, ch.col, er_r, er_c))
             seg_probes.append(done_full - seg_start)
             seg_start = done_full
+    except (IndexError, TimeoutError) as exc:
+        # a bus error or the deadline: say what had been found, for the caller to keep
+        exc.partial = _name_found(spec, ctx, found, seg_probes, done_full - seg_start,
+                                  int(rows[0] - spec.matrix.rows[0]),
+                                  int(cols[0] - spec.matrix.cols[0]))
+        raise
     finally:
         if full is not None and start >= ns and done_full < n:
             # trailing points outside the picture are still checked (and skipped)
             port.charge("bounds_check", n - done_full)
             done_full = n
-    tail = done_full - seg_start
-    names = _assign(spec, found, rows[0] - spec.matrix.rows[0], cols[0] - spec.matrix.cols[0],
-                    ctx.aspect)
-    centres = {name: None for name in markers}
-    probes = {name: 0 for name in markers}
-    for j, (pos, name) in enumerate(zip(found, names)):
-        centres[name] = pos
-        probes[name] = seg_probes[j]
-    missing = [nm for nm in markers if centres[nm] is None]
-    if missing:
-        probes[missing[0]] += tail
-    elif found:
-        probes[names[-1]] += tail
-    return MatrixResult(centres, probes)
+    return _name_found(spec, ctx, found, seg_probes, done_full - seg_start,
+                       int(rows[0] - spec.matrix.rows[0]), int(cols[0] - spec.matrix.cols[0]))
 
 
 def _search_general_fast(port, spec: MatrixSpec, ctx: _Ctx, excluded, fv, ref_row: int,
@@ -325,47 +321,51 @@ def _search_general_fast(port, spec: MatrixSpec, ctx: _Ctx, excluded, fv, ref_ro
     start = 0
     done = 0             # points considered so far
     seg_start = 0
-    while start < n and len(found) < want:
-        k = scan_at(m, ref_row, ref_col, start)
-        if k < 0:
-            done = n
-            break
-        done = start = k + 1
-        r, c = ref_row + orow[k], ref_col + ocol[k]
-        hit = False
-        for (ar, ac, rr, rc) in areas:
-            port.charge("exclusion_check", 1)
-            if ((r - ar) / rr) ** 2 + ((c - ac) / rc) ** 2 <= 1.0:
-                hit = True
+    try:
+        while start < n and len(found) < want:
+            k = scan_at(m, ref_row, ref_col, start)
+            if k < 0:
+                done = n
                 break
-        if hit:
-            continue
-        if spec.helper:
-            found.append((float(r), float(c)))
-        else:
-            if cog:
-                ch = cog_centre(port, r, c, ctx.d_r, ctx.aspect, clip=False)
-                pos = (ch.row, ch.col)
-            elif spec.diameter_check:
-                ch = _chords2(run2, port, r, c, ctx.lim_r, ctx.lim_c, False)
-                pos = (ch.row, ch.col)
-            else:
-                # the chords of Fig. 3, as in fir.centre.chord_centre
-                lim_r, lim_c = ctx.lim_r, ctx.lim_c
-                left, right = run2(r, c, True, lim_c, lim_c)
-                mc = c + ((right - left) >> 1)
-                up, down = run2(r, mc, False, lim_r, lim_r)
-                mr = r + ((down - up) >> 1)
-                left, right = run2(mr, mc, True, lim_c, lim_c)
-                port.charge("centre", 1)
-                pos = (r + (down - up) / 2, mc + (right - left) / 2)
-            if spec.diameter_check and not diameter_ok(port, ch, min_h, min_w):
-                areas.append((ch.row, ch.col, ch.height / 2 + 1, ch.width / 2 + 1))
+            done = start = k + 1
+            r, c = ref_row + orow[k], ref_col + ocol[k]
+            hit = False
+            for (ar, ac, rr, rc) in areas:
+                port.charge("exclusion_check", 1)
+                if ((r - ar) / rr) ** 2 + ((c - ac) / rc) ** 2 <= 1.0:
+                    hit = True
+                    break
+            if hit:
                 continue
-            found.append(pos)
-            areas.append((pos[0], pos[1], er_r, er_c))
-        seg_probes.append(done - seg_start)
-        seg_start = done
+            if spec.helper:
+                found.append((float(r), float(c)))
+            else:
+                if cog:
+                    ch = cog_centre(port, r, c, ctx.d_r, ctx.aspect, clip=False)
+                    pos = (ch.row, ch.col)
+                elif spec.diameter_check:
+                    ch = _chords2(run2, port, r, c, ctx.lim_r, ctx.lim_c, False)
+                    pos = (ch.row, ch.col)
+                else:
+                    # the chords of Fig. 3, as in fir.centre.chord_centre
+                    lim_r, lim_c = ctx.lim_r, ctx.lim_c
+                    left, right = run2(r, c, True, lim_c, lim_c)
+                    mc = c + ((right - left) >> 1)
+                    up, down = run2(r, mc, False, lim_r, lim_r)
+                    mr = r + ((down - up) >> 1)
+                    left, right = run2(mr, mc, True, lim_c, lim_c)
+                    port.charge("centre", 1)
+                    pos = (r + (down - up) / 2, mc + (right - left) / 2)
+                if spec.diameter_check and not diameter_ok(port, ch, min_h, min_w):
+                    areas.append((ch.row, ch.col, ch.height / 2 + 1, ch.width / 2 + 1))
+                    continue
+                found.append(pos)
+                areas.append((pos[0], pos[1], er_r, er_c))
+            seg_probes.append(done - seg_start)
+            seg_start = done
+    except (IndexError, TimeoutError) as exc:
+        exc.partial = _name_found(spec, ctx, found, seg_probes, done - seg_start, ref_row, ref_col)
+        raise
     return _name_found(spec, ctx, found, seg_probes, done - seg_start, ref_row, ref_col)
 
 
@@ -469,6 +469,7 @@ def run_plan(port, plan: Plan, *, first_reference: tuple[float, float] | None = 
             mr = search_matrix(port, spec, ref[0], ref[1], ctx, excluded=excl)
         except (IndexError, TimeoutError) as exc:
             res.failed = failure_reason(exc)
+            _keep_partial(centres, exc)
             used = (counts["probe"] - p0) if counts is not None else None
             stats[spec.markers[0]] = {"probes": used,
                                       "reads": (port.reads - r0) if has_reads else None}
@@ -553,6 +554,7 @@ def _run_plan_fast(port, plan: Plan, ctx: _Ctx, res: FieldResult, fv, first_refe
             mr_ = search_matrix(port, spec, ref_r, ref_c, ctx, excluded=excl)
         except (IndexError, TimeoutError) as exc:
             res.failed = failure_reason(exc)
+            _keep_partial(centres, exc)
             stats[spec.markers[0]] = {"probes": counts["probe"] - p0, "reads": port.reads - r0}
             for nm in spec.markers[1:]:
                 stats[nm] = {"probes": 0, "reads": 0}
@@ -560,6 +562,13 @@ def _run_plan_fast(port, plan: Plan, ctx: _Ctx, res: FieldResult, fv, first_refe
         centres.update(mr_.centres)
         _split_stats(stats, mr_.probes, counts["probe"] - p0, port.reads - r0)
     return res
+
+
+def _keep_partial(centres: dict, exc: BaseException) -> None:
+    """Keep the markers a matrix had found before a bus error or the deadline stopped it."""
+    partial = getattr(exc, "partial", None)
+    if partial is not None:
+        centres.update({nm: c for nm, c in partial.centres.items() if c is not None})
 
 
 def _split_stats(stats: dict, probes: dict, total_p: int, total_r: int | None) -> None:

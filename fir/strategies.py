@@ -116,10 +116,13 @@ class SystematicStrategy:
         try:
             mr = search_matrix(port, self._spec, 0, 0, _ctx(plan))
         except (IndexError, TimeoutError) as exc:
+            # the deadline (or a bus error) stopped the scan: keep what it had found
             res.failed = failure_reason(exc)
-            res.centres = {nm: None for nm in plan.markers}
-            res.markers = {nm: {"probes": 0, "reads": 0} for nm in plan.markers}
-            return res, {}
+            mr = getattr(exc, "partial", None)
+            if mr is None:
+                res.centres = {nm: None for nm in plan.markers}
+                res.markers = {nm: {"probes": 0, "reads": 0} for nm in plan.markers}
+                return res, {}
         found = sorted(((c, mr.probes[nm]) for nm, c in mr.centres.items() if c is not None),
                        key=lambda cp: cp[0][0])
         names = plan.markers
