@@ -175,6 +175,9 @@ def run(ctx: Context) -> list[Claim]:
             return f"not found again in the {c['fields_after']} fields to the end of the trace"
         return f"{c['lost_after']} fields lost"
 
+    own = base_plan.matrices[0].shape
+    own_size = f"{own.height:g} x {own.width:g}" if hasattr(own, "width") else repr(own)
+    own_half = f"+-{own.width / 2:g} pixels" if hasattr(own, "width") else repr(own)
     return [Claim(
         id="tracking-stuck",
         claim="Searching every marker from the first marker's position in the previous field "
@@ -182,7 +185,7 @@ def run(ctx: Context) -> list[Claim]:
         section="5 Discussion",
         paper="the program can get stuck when the first marker is temporarily not visible",
         emulator=(f"tracking window {2 * half_r:.0f} x {2 * half_c:.0f}: {lost(wn)} after the "
-                  f"trochanter reappears (no recovery); gait6's own 14 x 64 rectangle: {lost(on)}; "
+                  f"trochanter reappears (no recovery); gait6's own {own_size} rectangle: {lost(on)}; "
                   f"with recovery ({ppf} points a field): found again after "
                   f"{rec if rec is not None else '-'} fields, the wrong marker in "
                   f"{wr['wrong_after']} of {wr['fields_after']} fields after"),
@@ -194,7 +197,7 @@ def run(ctx: Context) -> list[Claim]:
               f"+-{half_r:.1f} lines x +-{half_c:.1f} pixels. Without recovery the window stays "
               f"at the trochanter's last place: {lost(wn)} after it reappeared "
               f"(it is found again only when its sway brings it back into the stale window). "
-              f"gait6's own first rectangle (+-32 pixels) covers most of the trochanter's "
+              f"gait6's own first rectangle ({own_half}) covers most of the trochanter's "
               f"excursion: {lost(on)} - the situation of the paper, whose first marker 'made "
               f"only small movements' and was found from a fixed place. With recovery, "
               f"{ppf} probes a field = (budget - worst case of the rest of the chain - one "
