@@ -309,6 +309,8 @@ class _Player:
 
     def __call__(self, t_ns: np.ndarray) -> Blobs:
         t = np.asarray(t_ns, dtype=np.int64)
+        if self.n == 0:  # nothing to interpolate (a trace without extras)
+            return Blobs.empty(t.size)
         n_t = self.t.size
         if n_t == 1:
             i = np.zeros(t.shape, np.intp)
