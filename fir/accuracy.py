@@ -35,19 +35,13 @@ class _Stat:
 class MarkerAccuracy:
     """Accumulate, field by field, how often and how well each marker was found.
 
-    Parameters
-    ----------
-    tolerance : float, optional
-        A find farther than this from the true centre (field units) is also counted as
-        ``wrong`` (another object found in the marker's place); ``correct_rate`` is then the
-        share of visible fields in which the marker was found within it.  Typically half a
-        marker diameter.  ``None`` (default) counts no find as wrong.
+    A find is counted ``wrong`` when it lies nearer another visible marker's true centre than its
+    own (another marker found in its place, e.g. the heel taken for the malleolus);
+    ``correct_rate`` is the share of visible fields in which the marker was found and not wrong.
+    A find that is merely off (a blurred streak's centre) is not wrong; its error says how far.
     """
 
-    def __init__(self, tolerance: float | None = None) -> None:
-        if tolerance is not None and not (isinstance(tolerance, (int, float)) and tolerance > 0):
-            raise ValueError(f"tolerance must be a number > 0 or None, got {tolerance!r}")
-        self.tolerance = tolerance
+    def __init__(self) -> None:
         self._stats: dict[str, _Stat] = {}
         self._failed: list[dict] = []
         self._n_failed = 0
@@ -88,8 +82,10 @@ class MarkerAccuracy:
             st.sq += e * e
             if e > st.max:
                 st.max = e
-            if self.tolerance is not None and e > self.tolerance:
-                st.wrong += 1
+            for other, q in truth.items():
+                if other != name and q is not None and math.hypot(got[0] - q[0], got[1] - q[1]) < e:
+                    st.wrong += 1
+                    break
         reason = result.get("failed")
         if reason:
             self._n_failed += 1
@@ -100,8 +96,8 @@ class MarkerAccuracy:
         """``{"markers": {name: {found_rate, error_px_rms, error_px_max, ...}}, "failed_fields", ...}``.
 
         ``found_rate`` is found / visible (None when never visible); the
-        errors are over found markers (None when none was found).  With a
-        ``tolerance``, ``wrong`` and ``correct_rate`` are added.
+        errors are over found markers (None when none was found); ``wrong``
+        finds are counted in the errors too.
         """
         markers = {}
         for name, st in self._stats.items():
@@ -111,9 +107,8 @@ class MarkerAccuracy:
                 "error_px_max": st.max if st.found else None,
                 "visible": st.expected, "found": st.found, "false_finds": st.false,
             }
-            if self.tolerance is not None:
-                markers[name]["wrong"] = st.wrong
-                markers[name]["correct_rate"] = ((st.found - st.wrong) / st.expected
-                                                 if st.expected else None)
+            markers[name]["wrong"] = st.wrong
+            markers[name]["correct_rate"] = ((st.found - st.wrong) / st.expected
+                                             if st.expected else None)
         return {"fields": self._fields, "markers": markers, "failed_fields": list(self._failed),
                 "failed_count": self._n_failed}

@@ -188,8 +188,7 @@ def execute(args: argparse.Namespace, scene: Any, program: Any) -> int:
               seed=args.seed)
     n = _fields(args, scene)
     summary = RunSummary(costs)
-    accuracy = (MarkerAccuracy(tolerance=program.plan.marker_diameter / 2)
-                if isinstance(program, FirProgram) else None)
+    accuracy = MarkerAccuracy() if isinstance(program, FirProgram) else None
     try:
         for i, rec in enumerate(rig.run(program, n, log=args.log), start=1):
             summary.add(rec)
@@ -268,7 +267,7 @@ def _print_text(s: dict, rig: Rig, program: Any) -> None:
         w(f"  errors:         {s['errors']} fields ended with a bus error or deadline\n")
     if "markers" in s:
         w(f"  markers ({s['plan']}, strategy {s['strategy']}), errors in (field line, pixel) units;\n"
-          f"  'right' = found within half a diameter of the true centre:\n")
+          f"  'right' = found and nearer its own true centre than any other marker's:\n")
         w(f"    {'marker':<12} {'found':>7} {'right':>7} {'rms':>6} {'max':>6}\n")
         for name, m in s["markers"].items():
             if m["found_rate"] is None:
