@@ -71,6 +71,9 @@ TRACE_FORMAT = "fir-rig trace"
 TRACE_VERSION = 1
 _BLOB_KEYS = ("row", "col", "diameter", "tilt_deg", "tilt_axis_deg", "brightness", "visible")
 _OFF_PICTURE = -1000.0
+_FEW = 16
+"""Up to this many instants a uniform trace is interpolated with Python scalars (a camera
+asks for three a field); the numbers are the same as numpy's."""
 
 
 class TraceError(ValueError):
@@ -312,6 +315,8 @@ class _Player:
         if self.n == 0:  # nothing to interpolate (a trace without extras)
             return Blobs.empty(t.size)
         n_t = self.t.size
+        if self.uniform and 1 < n_t and t.ndim == 1 and t.size <= _FEW:
+            return self._few(t.tolist())
         if n_t == 1:
             i = np.zeros(t.shape, np.intp)
             w = np.zeros(t.shape)
@@ -330,10 +335,41 @@ class _Player:
             v = np.where((w == 0)[:, None], self.vals[i], v)       # exact at stored instants
             at = np.where(w >= 1.0, i + 1, i)
             vis = self.visible[at]
+        return self._blobs(v, np.array(vis))
+
+    def _few(self, ts: list) -> Blobs:
+        """The uniform case for a few instants: the same numbers, with the indices and
+        weights worked out in Python (``float(a) / float(b)`` is numpy's int64 true
+        division) and no arithmetic at all when every instant is a stored one."""
+        t0, dt, hi = int(self.t[0]), self.dt, self.t.size - 2
+        fdt = float(dt)
+        idx, wts, at = [], [], []
+        exact = True
+        for x in ts:
+            rel = x - t0
+            j = rel // dt
+            j = 0 if j < 0 else (hi if j > hi else j)
+            f = float(rel - j * dt) / fdt
+            f = 0.0 if f < 0.0 else (1.0 if f > 1.0 else f)
+            idx.append(j)
+            wts.append(f)
+            at.append(j + 1 if f >= 1.0 else j)
+            if f != 0.0:
+                exact = False
+        if exact:
+            v = self.vals[idx]
+        else:
+            i = np.array(idx, np.intp)
+            w = np.array(wts)
+            base = self.vals[i]
+            v = np.where((w == 0)[:, None], base, base + w[:, None] * self.step[i])
+        return self._blobs(v, self.visible[at])
+
+    def _blobs(self, v: np.ndarray, vis: np.ndarray) -> Blobs:
         n = self.n
         return Blobs(row=v[:, 0:n], col=v[:, n:2 * n], diameter=v[:, 2 * n:3 * n],
                      tilt_deg=v[:, 3 * n:4 * n], tilt_axis_deg=v[:, 4 * n:5 * n],
-                     brightness=v[:, 5 * n:6 * n], visible=np.array(vis), names=self.names)
+                     brightness=v[:, 5 * n:6 * n], visible=vis, names=self.names)
 
 
 def _fill(a: np.ndarray, default: float = _OFF_PICTURE) -> np.ndarray:
