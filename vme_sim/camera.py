@@ -292,6 +292,61 @@ _EPS_D2 = 1e-18
 
 _ONCE = np.arange(max(FIELD_ROWS, FIELD_COLS) + 1, dtype=np.float64)
 _TWICE = 2.0 * _ONCE
+_ROW_WINDOWS = tuple(np.lib.stride_tricks.sliding_window_view(
+    np.arange(p, p + 2 * (2 * FIELD_ROWS + 1), 2, dtype=np.float64), FIELD_ROWS + 1)
+    for p in (0, 1))
+"""Per parity, row ``r`` holds the frame rows ``2*(r + i) + parity``, i = 0..FIELD_ROWS."""
+_COL_WINDOWS = np.lib.stride_tricks.sliding_window_view(
+    np.arange(2 * FIELD_COLS + 1, dtype=np.float64), FIELD_COLS + 1)
+"""Row ``c`` holds the pixels ``c + j``, j = 0..FIELD_COLS."""
+_ZERO32 = np.float32(0.0)
+_ONE32 = np.float32(1.0)
+_SHAPES: dict = {}
+"""Objects' ellipse constants by their diameters and tilts (a scene's rarely change)."""
+
+
+def _shape(diam: np.ndarray, tilt: np.ndarray, axis: np.ndarray) -> tuple:
+    """``(tilted, l00, l11, l10, ext_r, ext_c)`` of objects of these shapes (cached).
+
+    ``L = [[l00, 0], [l10, l11]]`` maps an ellipse in (row, col) pixels to the unit
+    circle; ``ext_r``, ``ext_c`` are its half extents (frame lines, pixels) as lists.
+    The arrays are read-only.
+    """
+    key = (diam.tobytes(), tilt.tobytes(), axis.tobytes())
+    got = _SHAPES.get(key)
+    if got is not None:
+        return got
+    R = diam * 0.5                                                       # (n,) frame lines
+    tilted = bool(tilt.any())
+    if tilted:
+        tl = np.radians(tilt)
+        ax = np.radians(axis)
+        sa, ca = np.sin(ax), np.cos(ax)
+        c2 = np.maximum(np.cos(tl), 1e-6) ** 2
+        r2 = R * R
+        # the ellipse's "radius matrix" M in (row, col) pixels; A = M^-1
+        m_rr = r2 * (sa * sa + c2 * ca * ca)
+        m_rc = r2 * sa * ca * (c2 - 1.0) * PIXEL_ASPECT
+        m_cc = r2 * (ca * ca + c2 * sa * sa) * (PIXEL_ASPECT * PIXEL_ASPECT)
+        det = m_rr * m_cc - m_rc * m_rc
+        a_rr, a_rc, a_cc = m_cc / det, -m_rc / det, m_rr / det
+        l11 = np.sqrt(a_cc)
+        l10 = a_rc / l11
+        l00 = np.sqrt(np.maximum(a_rr - l10 * l10, 0.0))
+        ext_r, ext_c = np.sqrt(m_rr).tolist(), np.sqrt(m_cc).tolist()
+        l10.setflags(write=False)
+    else:
+        l00 = 1.0 / R
+        l11 = l00 * (1.0 / PIXEL_ASPECT)
+        l10 = None
+        ext_r = R.tolist()
+        ext_c = (R * PIXEL_ASPECT).tolist()
+    l00.setflags(write=False)
+    l11.setflags(write=False)
+    got = (tilted, l00, l11, l10, tuple(ext_r), tuple(ext_c))
+    if len(_SHAPES) < 256:
+        _SHAPES[key] = got
+    return got
 
 
 @dataclass(frozen=True)
@@ -529,39 +584,16 @@ def _render(b: Blobs, i0, i1, w, parity: int, jitter, background: float) -> tupl
     diam = b.diameter[mid]
     bright = b.brightness[mid]
     tilt = b.tilt_deg[mid]
+    axis = b.tilt_axis_deg[mid]
     if sel is not None:
-        diam, bright, tilt = diam[sel], bright[sel], tilt[sel]
-    R = diam * 0.5                                                       # (n,) frame lines
-    tilted = bool(tilt.any())
-    if tilted:
-        axis = b.tilt_axis_deg[mid]
-        if sel is not None:
-            axis = axis[sel]
-        tl = np.radians(tilt)
-        ax = np.radians(axis)
-        sa, ca = np.sin(ax), np.cos(ax)
-        c2 = np.maximum(np.cos(tl), 1e-6) ** 2
-        r2 = R * R
-        # the ellipse's "radius matrix" M in (row, col) pixels; A = M^-1
-        m_rr = r2 * (sa * sa + c2 * ca * ca)
-        m_rc = r2 * sa * ca * (c2 - 1.0) * PIXEL_ASPECT
-        m_cc = r2 * (ca * ca + c2 * sa * sa) * (PIXEL_ASPECT * PIXEL_ASPECT)
-        det = m_rr * m_cc - m_rc * m_rc
-        a_rr, a_rc, a_cc = m_cc / det, -m_rc / det, m_rr / det
-        l11 = np.sqrt(a_cc)
-        l10 = a_rc / l11
-        l00 = np.sqrt(np.maximum(a_rr - l10 * l10, 0.0))
-        ext_r, ext_c = np.sqrt(m_rr).tolist(), np.sqrt(m_cc).tolist()
-    else:
-        l00 = 1.0 / R
-        l11 = l00 * (1.0 / PIXEL_ASPECT)
-        l10 = None
-        ext_r = R.tolist()
-        ext_c = (R * PIXEL_ASPECT).tolist()
+        diam, bright, tilt, axis = diam[sel], bright[sel], tilt[sel], axis[sel]
+    tilted, l00, l11, l10, ext_r, ext_c = _shape(diam, tilt, axis)
+    # the sampled centres as Python floats: instants x objects
+    rl, cl = row.tolist(), col.tolist()
     # bounding box of the sampled centres, grown by the ellipse's extent (Python: n is small)
     if allvis:
         # a few instants of a few objects: the extremes in Python, exactly numpy's
-        rt, ct = row.T.tolist(), col.T.tolist()
+        rt, ct = list(zip(*rl)), list(zip(*cl))
         rmin, rmax = list(map(min, rt)), list(map(max, rt))
         cmin, cmax = list(map(min, ct)), list(map(max, ct))
     else:
@@ -585,13 +617,19 @@ def _render(b: Blobs, i0, i1, w, parity: int, jitter, background: float) -> tupl
     W = max(map(int.__sub__, fc1, fc0))
     if H <= 0 or W <= 0:
         return [], None
-    fr0a = np.array(fr0)
-    fc0a = np.array(fc0, dtype=np.float64)
-    ys = (fr0a * 2.0 + parity)[:, None] + _TWICE[:H]                   # (n, H) frame rows
-    xs = fc0a[:, None] + _ONCE[:W]                                     # (n, W) pixels
+    # frame rows 2*(fr0 + i) + parity and pixels fc0 + j: whole numbers, so a window of a
+    # table of them is exactly the sums the arithmetic would give
+    if max(fr0) <= FIELD_ROWS:
+        ys = _ROW_WINDOWS[parity][np.array(fr0), :H]                   # (n, H) frame rows
+    else:
+        ys = (np.array(fr0) * 2.0 + parity)[:, None] + _TWICE[:H]
+    if max(fc0) <= FIELD_COLS:
+        xs = _COL_WINDOWS[np.array(fc0), :W]                           # (n, W) pixels
+    else:
+        xs = np.array(fc0, dtype=np.float64)[:, None] + _ONCE[:W]
     u = (l00[:, None] * ys)[:, None, :, None]                          # (n, 1, H, 1)
     if jitter is not None:
-        rows_idx = np.minimum(fr0a[:, None] + np.arange(H), FIELD_ROWS - 1)
+        rows_idx = np.minimum(np.array(fr0)[:, None] + np.arange(H), FIELD_ROWS - 1)
         # a line shifted right by j shows at pixel c what lies at c - j
         xj = xs[:, None, :] - jitter[rows_idx][:, :, None]             # (n, H, W)
         v = l11[:, None, None] * xj
@@ -602,45 +640,61 @@ def _render(b: Blobs, i0, i1, w, parity: int, jitter, background: float) -> tupl
         v = ((l11[:, None] * xs)[:, None, :] + (l10[:, None] * ys)[:, :, None])[:, None, :, :]
     else:
         v = (l11[:, None] * xs)[:, None, None, :]                      # (n, 1, 1, W)
-    r0 = row[i0]                                                       # (s, n)
-    c0 = col[i0]
-    dr = row[i1] - r0
-    dc = col[i1] - c0
-    u0 = l00 * r0
-    du = l00 * dr
-    v0 = l11 * c0
-    dv = l11 * dc
-    if tilted:
-        v0 = v0 + l10 * r0
-        dv = dv + l10 * dr
-    dd = du * du + dv * dv
-    still = dd < _EPS_D2
-    if still.any():
-        du = np.where(still, 1e-9, du)
-        dv = np.where(still, 0.0, dv)
-        dd = np.where(still, 1e-18, dd)
-    inv = 1.0 / dd
+    # each piece of each object in Python floats, operation for operation numpy's:
+    # start and displacement in the circle's units, 1/|d|^2 and the direction over |d|
+    s = len(i0)
+    i0l, i1l, wl = i0.tolist(), i1.tolist(), w.tolist()
+    a00, a11 = l00.tolist(), l11.tolist()
+    a10 = l10.tolist() if tilted else None
+    f_u0, f_v0, f_eu, f_ev, f_inv = [], [], [], [], []                 # flat (n, s)
+    for j in range(n):
+        p00, p11 = a00[j], a11[j]
+        p10 = a10[j] if tilted else 0.0
+        for q in range(s):
+            ra, ca = rl[i0l[q]][j], cl[i0l[q]][j]
+            dr = rl[i1l[q]][j] - ra
+            dc = cl[i1l[q]][j] - ca
+            du = p00 * dr
+            dv = p11 * dc
+            f_u0.append(p00 * ra)
+            if tilted:
+                f_v0.append(p11 * ca + p10 * ra)
+                dv = dv + p10 * dr
+            else:
+                f_v0.append(p11 * ca)
+            dd = du * du + dv * dv
+            if dd < _EPS_D2:
+                du, dv, dd = 1e-9, 0.0, 1e-18
+            inv = 1.0 / dd
+            f_eu.append(du * inv)
+            f_ev.append(dv * inv)
+            f_inv.append(inv)
+    brl = bright.tolist()
+    if sv is None:
+        wts = [wq * bj for wq in wl for bj in brl]                   # flat (s, n)
+    else:
+        svl = sv.tolist()
+        wts = [(wq * bj) * (1.0 if svl[j][q] else 0.0)
+               for q, wq in enumerate(wl) for j, bj in enumerate(brl)]
+    wts = np.array(wts).reshape(s, n)
     f4 = np.float32
-    eu = (du * inv).T.astype(f4)[:, :, None, None]                     # (n, s, 1, 1)
-    ev = (dv * inv).T.astype(f4)[:, :, None, None]
-    U = (u - u0.T[:, :, None, None]).astype(f4)                        # (n, s, H, 1)
-    V = (v - v0.T[:, :, None, None]).astype(f4)                        # (n, s, 1|H, W)
+    start = np.array(f_u0 + f_v0).reshape(2, n, s, 1, 1)
+    e32 = np.array(f_eu + f_ev + f_inv).astype(f4).reshape(3, n, s, 1, 1)
+    eu, ev, inv32 = e32[0], e32[1], e32[2]                             # (n, s, 1, 1)
+    U = (u - start[0]).astype(f4)                                      # (n, s, H, 1)
+    V = (v - start[1]).astype(f4)                                      # (n, s, 1|H, W)
     perp = np.subtract(U * ev, V * eu)                                 # perp / |d|
     along = np.add(U * eu, V * ev)                                     # along / |d|
     np.square(perp, out=perp)
-    h = np.subtract(inv.T.astype(f4)[:, :, None, None], perp, out=perp)
-    np.maximum(h, 0.0, out=h)
+    h = np.subtract(inv32, perp, out=perp)
+    np.maximum(h, _ZERO32, out=h)
     np.sqrt(h, out=h)                                                  # sqrt(1 - perp^2) / |d|
     hi = np.add(along, h)
     lo = np.subtract(along, h, out=along)
-    np.minimum(hi, 1.0, out=hi)
-    np.maximum(lo, 0.0, out=lo)
+    np.minimum(hi, _ONE32, out=hi)
+    np.maximum(lo, _ZERO32, out=lo)
     hi -= lo
-    np.maximum(hi, 0.0, out=hi)                                        # covered fraction of the piece
-    wts = w[:, None] * bright                                          # (s, n)
-    if sv is not None:
-        wts = wts * sv.T
-    s = len(i0)
+    np.maximum(hi, _ZERO32, out=hi)                                    # covered part of the piece
     cov = np.matmul(wts.T.astype(f4)[:, None, :], hi.reshape(n, s, -1)).reshape(n, H, W)
     # cut each object's patch to its box and merge boxes that overlap
     boxes = [[fr0[j], fc0[j], fr1[j], fc1[j], [j]] for j in range(n)
