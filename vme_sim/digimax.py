@@ -27,7 +27,8 @@ import numpy as np
 from .camera import AnalogField
 from .video import FIELD_COLS, FIELD_ROWS
 
-__all__ = ["Digimax", "threshold_lut", "check_lut", "load_lut", "adc", "DEFAULT_THRESHOLD"]
+__all__ = ["Digimax", "threshold_lut", "check_lut", "load_lut", "adc", "white_from",
+           "DEFAULT_THRESHOLD"]
 
 DEFAULT_THRESHOLD: int = 128
 """Default grey level at and above which a pixel becomes white."""
@@ -117,6 +118,54 @@ def adc(level: np.ndarray | float) -> np.ndarray:
     return x.astype(np.uint8)
 
 
+def white_from(step: int, dtype=np.float64) -> float:
+    """The least level of ``dtype`` that the ADC turns into a grey level >= ``step``.
+
+    For levels ``x`` of that dtype, ``floor(clip(x*255 + 0.5, 0, 255)) >= step``
+    (the arithmetic in float64, as :func:`adc` does it) holds exactly when
+    ``x >= white_from(step, dtype)``: the left side is monotonic in ``x``, so
+    the level is found by bisection over the dtype's ordered bit patterns and
+    checked at the boundary with ``np.nextafter``.
+
+    Parameters
+    ----------
+    step : int
+        Grey level 1..255.
+    dtype : numpy float dtype
+        ``np.float32`` or ``np.float64``.
+
+    Returns
+    -------
+    numpy scalar of ``dtype``
+    """
+    if isinstance(step, bool) or not isinstance(step, (int, np.integer)) or not 1 <= step <= 255:
+        raise ValueError(f"step must be a grey level in 1..255, got {step!r}")
+    ft = np.dtype(dtype)
+    if ft not in (np.dtype(np.float32), np.dtype(np.float64)):
+        raise ValueError(f"dtype must be float32 or float64, got {ft}")
+    it = np.dtype(np.uint32 if ft.itemsize == 4 else np.uint64)
+
+    def value(i: int):
+        return np.array(i, it).view(ft)[()]
+
+    def reaches(x) -> bool:
+        return float(x) * 255.0 + 0.5 >= step
+
+    lo, hi = 0, int(np.array(np.inf, ft).view(it))       # +0.0 does not reach, +inf does
+    while hi - lo > 1:
+        mid = (lo + hi) // 2
+        if reaches(value(mid)):
+            hi = mid
+        else:
+            lo = mid
+    least = value(hi)
+    below = np.nextafter(least, ft.type(-np.inf))
+    if not (reaches(least) and not reaches(below)
+            and adc(np.array([below, least], ft)).tolist() == [step - 1, step]):
+        raise AssertionError(f"no exact threshold level for grey level {step}")  # pragma: no cover
+    return least
+
+
 class Digimax:
     """The digitiser: ADC and lookup table.
 
@@ -148,6 +197,13 @@ class Digimax:
         self._step: int | None = None
         if len(nz) and 1 <= nz[0] <= 255 and (self._lut[nz[0]:] == 255).all():
             self._step = int(nz[0])
+        # ... and so as one comparison of the level itself with the least level of its
+        # dtype that reaches the step (the arithmetic is monotonic in the level)
+        self._white_from: dict = {}
+        if self._step is not None:
+            self._white_from = {np.dtype(np.float32): white_from(self._step, np.float32),
+                                np.dtype(np.float64): white_from(self._step, np.float64)}
+        self._bg_value: dict = {}
 
     @property
     def lut(self) -> np.ndarray:
@@ -163,27 +219,34 @@ class Digimax:
         """ADC then LUT: analogue levels -> stored values (uint8, same shape)."""
         return self._lut[adc(level)]
 
+    def _apply(self, level: np.ndarray) -> np.ndarray:
+        """:meth:`convert` of an array: one comparison for a two-level table."""
+        least = self._white_from.get(getattr(level, "dtype", None))
+        if least is None:
+            return self._lut[adc(level)]
+        return np.greater_equal(level, least).view(np.uint8) * np.uint8(255)
+
     def digitise(self, analog: AnalogField) -> np.ndarray:
         """The stored field: uint8 array of shape (FIELD_ROWS, FIELD_COLS)."""
         if analog.full is not None:
-            return self._lut[adc(analog.full)]
+            return self._apply(np.asarray(analog.full))
+        bg = analog.background
+        value = self._bg_value.get(bg)
+        if value is None:
+            value = self._lut[adc(bg)]
+            if len(self._bg_value) < 64:
+                self._bg_value[bg] = value
         out = np.empty((FIELD_ROWS, FIELD_COLS), np.uint8)
-        out.fill(self._lut[adc(analog.background)])
-        lut = self._lut
+        out.fill(value)
         patches = analog.patches
         if analog.stack is not None:
             levels, places, patches = analog.stack
-            if self._step is not None:
-                x = np.multiply(levels, 255.0, dtype=np.float64)
-                x += 0.5
-                conv = np.greater_equal(x, self._step).view(np.uint8) * np.uint8(255)
-            else:
-                conv = lut[adc(levels)]
+            conv = self._apply(levels)
             for j, r0, c0, h, w in places:
                 out[r0:r0 + h, c0:c0 + w] = conv[j, :h, :w]
         for r0, c0, lev in patches:
             h, w = lev.shape
-            out[r0:r0 + h, c0:c0 + w] = lut[adc(lev)]
+            out[r0:r0 + h, c0:c0 + w] = self._apply(lev)
         return out
 
     def params(self) -> dict[str, Any]:
