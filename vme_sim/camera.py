@@ -511,8 +511,24 @@ def _concat(a: Blobs, b: Blobs) -> Blobs:
 _WEIGHTS: dict = {}
 
 
+_LAST_WEIGHTS: tuple = (None, None, None, 0, None)
+"""The last ``(i0, i1, w, m, weights)`` for read-only pieces: a continuous exposure passes
+the same (cached, read-only) arrays field after field."""
+
+
 def _instant_weights(i0, i1, w, m: int) -> np.ndarray:
     """Weights of the m sampled instants whose sum gives the time average (cached)."""
+    global _LAST_WEIGHTS
+    last = _LAST_WEIGHTS
+    if i0 is last[0] and i1 is last[1] and w is last[2] and m == last[3]:
+        return last[4]
+    wi = _weights_by_value(i0, i1, w, m)
+    if not (i0.flags.writeable or i1.flags.writeable or w.flags.writeable):
+        _LAST_WEIGHTS = (i0, i1, w, m, wi)
+    return wi
+
+
+def _weights_by_value(i0, i1, w, m: int) -> np.ndarray:
     key = (i0.tobytes(), i1.tobytes(), w.tobytes(), m)
     wi = _WEIGHTS.get(key)
     if wi is None:
@@ -676,10 +692,12 @@ def _render(b: Blobs, i0, i1, w, parity: int, jitter, background: float) -> tupl
         svl = sv.tolist()
         wts = [(wq * bj) * (1.0 if svl[j][q] else 0.0)
                for q, wq in enumerate(wl) for j, bj in enumerate(brl)]
-    wts = np.array(wts).reshape(s, n)
     f4 = np.float32
-    start = np.array(f_u0 + f_v0).reshape(2, n, s, 1, 1)
-    e32 = np.array(f_eu + f_ev + f_inv).astype(f4).reshape(3, n, s, 1, 1)
+    ns_ = n * s
+    flat = np.array(f_u0 + f_v0 + f_eu + f_ev + f_inv + wts)         # one array of them all
+    start = flat[:2 * ns_].reshape(2, n, s, 1, 1)
+    e32 = flat[2 * ns_:5 * ns_].astype(f4).reshape(3, n, s, 1, 1)
+    wts = flat[5 * ns_:].reshape(s, n)
     eu, ev, inv32 = e32[0], e32[1], e32[2]                             # (n, s, 1, 1)
     U = (u - start[0]).astype(f4)                                      # (n, s, H, 1)
     V = (v - start[1]).astype(f4)                                      # (n, s, 1|H, W)
