@@ -115,3 +115,26 @@ def test_threshold_shortcut_equals_the_table(t):
     for j in range(3):
         assert np.array_equal(got[20 * j:20 * j + 9, 30:41], lut[adc(lev[j])])
     assert np.array_equal(Digimax(lut=lut.astype(int)).digitise(a), got)
+
+
+@pytest.mark.parametrize("dtype", [np.float32, np.float64])
+def test_white_from_is_the_exact_adc_boundary(dtype):
+    """For every grey level the boundary level converts to it and the level just below does not."""
+    from vme_sim.digimax import white_from
+
+    for step in range(1, 256):
+        x = white_from(step, dtype)
+        below = np.nextafter(x, dtype(-1))
+        assert int(adc(np.array([x], dtype))[0]) >= step
+        assert int(adc(np.array([below], dtype))[0]) == step - 1
+
+
+def test_white_from_refuses_bad_steps():
+    """Only grey levels 1..255 and float dtypes have a boundary."""
+    from vme_sim.digimax import white_from
+
+    for bad in (0, 256, 1.5, True):
+        with pytest.raises(ValueError, match="step"):
+            white_from(bad)
+    with pytest.raises(ValueError, match="dtype"):
+        white_from(10, np.int32)
