@@ -44,7 +44,7 @@ from typing import Protocol, runtime_checkable
 
 import numpy as np
 
-__all__ = ["PixelPort", "ArrayPort", "OffPicture", "PlainPort", "fast_verbs"]
+__all__ = ["PixelPort", "ArrayPort", "OffPicture", "ForwardingPort", "PlainPort", "fast_verbs"]
 
 
 class OffPicture(IndexError):
@@ -135,7 +135,38 @@ def fast_verbs(port) -> tuple | None:
     return f[0].__get__(port, cls), f[1].__get__(port, cls)
 
 
-class PlainPort:
+class ForwardingPort:
+    """Base of ports that wrap another port: its state is the wrapped port's.
+
+    ``port`` is the wrapped port; ``shape``, ``counts`` and ``reads`` are the
+    wrapped port's own (the same objects).  A subclass defines the verbs.
+    """
+
+    def __init__(self, port) -> None:
+        self._port = port
+
+    @property
+    def port(self):
+        """The wrapped port."""
+        return self._port
+
+    @property
+    def shape(self) -> tuple[int, int]:
+        """The wrapped port's (rows, cols)."""
+        return self._port.shape
+
+    @property
+    def counts(self):
+        """The wrapped port's counts (the same object)."""
+        return self._port.counts
+
+    @property
+    def reads(self) -> int:
+        """The wrapped port's pixel reads."""
+        return self._port.reads
+
+
+class PlainPort(ForwardingPort):
     """The reference path: forwards to ``port`` one point or one pixel at a time.
 
     Every ``scan`` is made of one-point scans and every ``run`` of one-pixel
@@ -150,25 +181,6 @@ class PlainPort:
         The port that reads and charges.
     """
 
-    def __init__(self, port) -> None:
-        self._port = port
-
-    @property
-    def port(self):
-        """The wrapped port."""
-        return self._port
-
-    @property
-    def shape(self) -> tuple[int, int]:
-        return self._port.shape
-
-    @property
-    def counts(self):
-        return self._port.counts
-
-    @property
-    def reads(self) -> int:
-        return self._port.reads
 
     def scan(self, rows, cols, op: str = "probe") -> int:
         rows = np.asarray(rows, dtype=np.intp)

@@ -38,6 +38,7 @@ from typing import Any, Mapping
 import numpy as np
 
 from .lattice import FIELD_ASPECT
+from .port import ForwardingPort
 
 __all__ = ["ScanRecord", "RunRecord", "RecordingPort", "probe_groups", "draw_field",
            "PROBE_COLOURS", "display_row"]
@@ -100,7 +101,7 @@ class RunRecord:
     read: int
 
 
-class RecordingPort:
+class RecordingPort(ForwardingPort):
     """A port that forwards everything to ``port`` and remembers the points read.
 
     Parameters
@@ -146,32 +147,12 @@ class RecordingPort:
             if not callable(getattr(port, name, None)):
                 raise TypeError(f"port must be a PixelPort (scan, run, read, charge, shape), "
                                 f"got {port!r} without {name}()")
-        self._port = port
+        super().__init__(port)
         self.scans: list[ScanRecord] = []
         self.runs: list[RunRecord] = []
         self.point_reads: list[tuple[str, np.ndarray, np.ndarray]] = []
 
-    # -- forwarded state ----------------------------------------------------------
-    @property
-    def port(self) -> Any:
-        """The wrapped port."""
-        return self._port
-
-    @property
-    def shape(self) -> tuple[int, int]:
-        """The wrapped port's (rows, cols)."""
-        return self._port.shape
-
-    @property
-    def counts(self):
-        """The wrapped port's counts (the same object)."""
-        return self._port.counts
-
-    @property
-    def reads(self) -> int:
-        """The wrapped port's pixel reads."""
-        return self._port.reads
-
+    # -- forwarded state: port, shape, counts, reads from ForwardingPort; the rest here --
     def __getattr__(self, name: str) -> Any:
         # only called for names not found on the proxy: the port's other attributes
         if name.startswith("__") or name == "_port":
