@@ -33,7 +33,24 @@ the same charges at the same (virtual) times, the same errors -- in one call:
 
 FIR uses them when the port's *class* defines both (:func:`fast_verbs`) and
 the plain verbs otherwise, so a wrapper that records ``scan`` and ``run``
-calls keeps seeing them.  :class:`PlainPort` is the reference: it hides the
+calls keeps seeing them.
+
+Bursts.  A port may also let the algorithm read a copy of the field and
+account for its work afterwards, in one call:
+
+``snapshot() -> bytes or None``
+    The field's pixels as every read would see them now, row-major
+    (``row * cols + col``), a byte non-zero when white; None when the port
+    cannot promise that (the algorithm then uses the verbs).
+``settle(ops, reads) -> bool``
+    Account for ``ops`` (``{op: count}``) done one after another since the
+    snapshot, ``reads`` of them pixel reads, exactly as the verbs would have
+    charged them; False (nothing charged) when the port cannot be sure of
+    that -- the memory changes or the deadline falls before the work would
+    end -- and the algorithm does the work again through the verbs.
+
+:func:`burst_verbs` finds them under the same rule as the fast verbs (a
+wrapper does not get them).  :class:`PlainPort` is the reference: it hides the
 fast verbs and forwards every read one point or pixel at a time.
 """
 
@@ -44,7 +61,8 @@ from typing import Protocol, runtime_checkable
 
 import numpy as np
 
-__all__ = ["PixelPort", "ArrayPort", "OffPicture", "ForwardingPort", "PlainPort", "fast_verbs"]
+__all__ = ["PixelPort", "ArrayPort", "OffPicture", "ForwardingPort", "PlainPort", "fast_verbs",
+           "burst_verbs"]
 
 
 class OffPicture(IndexError):
@@ -132,6 +150,35 @@ def fast_verbs(port) -> tuple | None:
         d = port.__dict__
         if "scan" in d or "run" in d or "scan_at" in d or "run2" in d:
             return None
+    return f[0].__get__(port, cls), f[1].__get__(port, cls)
+
+
+_BURST: dict[type, tuple | None] = {}
+_BURST_NAMES = frozenset(("scan", "run", "scan_at", "run2", "snapshot", "settle"))
+
+
+def burst_verbs(port) -> tuple | None:
+    """``(snapshot, settle)`` of ``port`` (bound methods) if it offers bursts, else None.
+
+    Only when the class that defines ``scan``, ``run``, ``scan_at`` and
+    ``run2`` (see :func:`fast_verbs`) also defines ``snapshot`` and
+    ``settle``, and none of the six was replaced on the instance.
+    """
+    cls = port.__class__
+    try:
+        f = _BURST[cls]
+    except KeyError:
+        f = None
+        owners = set()
+        for name in _BURST_NAMES:
+            owners.add(next((k for k in cls.__mro__ if name in k.__dict__), None))
+        if len(owners) == 1 and None not in owners:
+            f = (cls.snapshot, cls.settle, cls.__dictoffset__ != 0)
+        _BURST[cls] = f
+    if f is None:
+        return None
+    if f[2] and not _BURST_NAMES.isdisjoint(port.__dict__):
+        return None
     return f[0].__get__(port, cls), f[1].__get__(port, cls)
 
 
@@ -299,6 +346,7 @@ class ArrayPort:
             self._bytes = memoryview(self._flat_.view(np.uint8))
         self.counts: Counter[str] = Counter()
         self.reads = 0
+        self._snap: bytes | None = None
 
     @property
     def _white(self) -> np.ndarray:
@@ -488,3 +536,22 @@ class ArrayPort:
         if count < 0:
             raise ValueError(f"count must be >= 0, got {count!r}")
         self.counts[op] += count
+
+    def snapshot(self) -> bytes:
+        """The field as bytes, row-major, non-zero when white (a plain array never changes)."""
+        b = self._snap
+        if b is None:
+            b = self._snap = self._bytes.tobytes()
+        return b
+
+    def settle(self, ops: dict, reads: int) -> bool:
+        """Count ``ops`` and ``reads`` (nothing to charge: always True)."""
+        for op, n in ops.items():
+            if n < 0:
+                raise ValueError(f"count of {op!r} must be >= 0, got {n!r}")
+        counts = self.counts
+        for op, n in ops.items():
+            if n:
+                counts[op] = counts.get(op, 0) + n
+        self.reads += reads
+        return True

@@ -38,7 +38,7 @@ import numpy as np
 
 from .centre import Chords, _chords2, chord_centre, cog_centre, diameter_ok, run_limits
 from .plan import MatrixSpec, Plan
-from .port import fast_verbs
+from .port import burst_verbs, fast_verbs
 
 __all__ = ["MatrixResult", "FieldResult", "search_matrix", "run_plan", "failure_reason"]
 
@@ -90,19 +90,18 @@ def failure_reason(exc: BaseException) -> str:
 class _Ctx:
     """Per-plan constants the hot path needs (computed once).
 
-    ``simple[i]`` is True for a matrix of one marker with no checks, no arc and
-    nothing to exclude, which :func:`run_plan` scans with the port's fast verbs.
+    ``bursts`` holds the plan laid out for :mod:`fir.burst`, by field width.
     """
 
-    __slots__ = ("d_r", "d_c", "lim_r", "lim_c", "aspect", "simple")
+    __slots__ = ("d_r", "d_c", "lim_r", "lim_c", "aspect", "all_markers", "bursts")
 
     def __init__(self, plan: Plan) -> None:
         self.d_r = plan.marker_diameter
         self.d_c = plan.marker_diameter * plan.aspect
         self.aspect = plan.aspect
         self.lim_r, self.lim_c = run_limits(plan.marker_diameter, plan.aspect)
-        self.simple = tuple(len(s.markers) == 1 and not s.bounds_check and not s.diameter_check
-                            and not s.matrix.is_arc and not s.exclude for s in plan.matrices)
+        self.all_markers = plan.all_markers
+        self.bursts: dict = {}
 
 
 _CTX_CACHE: dict[int, tuple[Plan, _Ctx]] = {}
@@ -371,36 +370,62 @@ def _search_general_fast(port, spec: MatrixSpec, ctx: _Ctx, excluded, fv, ref_ro
 
 def _name_found(spec: MatrixSpec, ctx: _Ctx, found, seg_probes, tail: int, ref_row, ref_col
                 ) -> MatrixResult:
+    return MatrixResult(*_named(spec, ctx, found, seg_probes, tail, ref_row, ref_col))
+
+
+def _named(spec: MatrixSpec, ctx: _Ctx, found, seg_probes, tail: int, ref_row, ref_col
+           ) -> tuple[dict, dict]:
+    """``(centres, probes)`` of a matrix's markers from the centres found in scan order.
+
+    ``seg_probes[i]`` points were scanned for found centre ``i``; the ``tail``
+    scanned after the last one go to the first marker not found (else the last
+    named).
+    """
     markers = spec.markers
-    names = _assign(spec, found, ref_row, ref_col, ctx.aspect)
-    centres = {name: None for name in markers}
-    probes = {name: 0 for name in markers}
-    for j, (pos, name) in enumerate(zip(found, names)):
+    centres = dict.fromkeys(markers)
+    probes = dict.fromkeys(markers, 0)
+    for pos, name, p in zip(found, _assign(spec, found, ref_row, ref_col, ctx.aspect),
+                            seg_probes):
         centres[name] = pos
-        probes[name] = seg_probes[j]
-    missing = [nm for nm in markers if centres[nm] is None]
-    if missing:
-        probes[missing[0]] += tail
+        probes[name] = p
+    if len(found) < len(markers):
+        probes[next(nm for nm in markers if centres[nm] is None)] += tail
     elif found:
-        probes[names[-1]] += tail
-    return MatrixResult(centres, probes)
+        probes[name] += tail
+    return centres, probes
 
 
 def _assign(spec: MatrixSpec, found, ref_row, ref_col, aspect: float) -> list[str]:
     """Names for the found centres: nearest expected positions, else the order found.
 
     Distances are taken on the picture: columns are divided by ``aspect`` (pixels per field
-    line of a round object) so that a pixel and a field line weigh what they measure.
+    line of a round object) so that a pixel and a field line weigh what they measure.  Of
+    the ways to name them, the one of least summed squared distance wins (the first in
+    :func:`itertools.permutations` order on a tie).
     """
     markers = spec.markers
-    if spec.expect is None or len(found) == 0:
-        return list(markers[:len(found)])
-    exp = [(ref_row + e[0], ref_col + e[1]) for e in spec.expect]
+    expect = spec.expect
+    nf = len(found)
+    if expect is None or nf == 0:
+        return list(markers[:nf])
+    if nf == 2 and len(markers) == 2:
+        # the usual case, its two ways written out (the same sums as the loop below)
+        (f0, f1), (g0, g1) = found
+        (x0, x1), (y0, y1) = expect
+        x0, x1, y0, y1 = ref_row + x0, ref_col + x1, ref_row + y0, ref_col + y1
+        keep = ((f0 - x0) ** 2 + ((f1 - x1) / aspect) ** 2
+                + ((g0 - y0) ** 2 + ((g1 - y1) / aspect) ** 2))
+        swap = ((f0 - y0) ** 2 + ((f1 - y1) / aspect) ** 2
+                + ((g0 - x0) ** 2 + ((g1 - x1) / aspect) ** 2))
+        return [markers[1], markers[0]] if swap < keep else [markers[0], markers[1]]
+    # the squared distance of every found centre to every expected place, once
+    dist = [[(f0 - (ref_row + e0)) ** 2 + ((f1 - (ref_col + e1)) / aspect) ** 2
+             for e0, e1 in expect] for f0, f1 in found]
     best, best_cost = None, math.inf
-    for perm in itertools.permutations(range(len(markers)), len(found)):
+    for perm in itertools.permutations(range(len(markers)), nf):
         cost = 0.0
-        for f, j in zip(found, perm):
-            cost += (f[0] - exp[j][0]) ** 2 + ((f[1] - exp[j][1]) / aspect) ** 2
+        for row, j in zip(dist, perm):
+            cost += row[j]
         if cost < best_cost:
             best, best_cost = perm, cost
     return [markers[j] for j in best]
@@ -435,6 +460,11 @@ def run_plan(port, plan: Plan, *, first_reference: tuple[float, float] | None = 
         ``failed`` set; markers found before are kept.
     """
     ctx = _ctx(plan)
+    bv = burst_verbs(port)
+    if bv is not None:
+        res = run_plan_burst(port, plan, ctx, bv, first_reference, start, known)
+        if res is not None:
+            return res
     res = FieldResult()
     centres = res.centres
     for nm in plan.all_markers:
@@ -444,9 +474,6 @@ def run_plan(port, plan: Plan, *, first_reference: tuple[float, float] | None = 
     counts = getattr(port, "counts", None)
     has_reads = hasattr(port, "reads")
     stats = res.markers
-    fv = fast_verbs(port)
-    if fv is not None and counts is not None and has_reads:
-        return _run_plan_fast(port, plan, ctx, res, fv, first_reference, start)
     for idx in range(start, len(plan.matrices)):
         spec = plan.matrices[idx]
         if idx == start and first_reference is not None:
@@ -487,83 +514,6 @@ def run_plan(port, plan: Plan, *, first_reference: tuple[float, float] | None = 
     return res
 
 
-def _run_plan_fast(port, plan: Plan, ctx: _Ctx, res: FieldResult, fv, first_reference,
-                   start: int) -> FieldResult:
-    """:func:`run_plan`'s loop on a port with the fast verbs, counts and reads.
-
-    The same matrices placed at the same points, the same port calls and the
-    same result; a simple matrix (one marker, no checks) is scanned and centred
-    here without the intermediate objects.
-    """
-    scan_at, run2 = fv
-    charge = port.charge
-    counts = port.counts
-    centres = res.centres
-    stats = res.markers
-    floor = math.floor
-    lim_r, lim_c = ctx.lim_r, ctx.lim_c
-    simple = ctx.simple
-    matrices = plan.matrices
-    for idx in range(start, len(matrices)):
-        spec = matrices[idx]
-        if idx == start and first_reference is not None:
-            ref_r = int(floor(first_reference[0] + 0.0 + 0.5))
-            ref_c = int(floor(first_reference[1] + 0.0 + 0.5))
-        elif spec.anchor == "fixed":
-            ref_r = int(floor(0.0 + spec.offset[0] + 0.5))
-            ref_c = int(floor(0.0 + spec.offset[1] + 0.5))
-        else:
-            a = centres.get(spec.anchor)
-            if a is None:  # the anchor is missing: this matrix cannot be placed
-                for nm in spec.markers:
-                    stats[nm] = {"probes": 0, "reads": 0}
-                continue
-            ref_r = int(floor(a[0] + spec.offset[0] + 0.5))
-            ref_c = int(floor(a[1] + spec.offset[1] + 0.5))
-        p0 = counts["probe"]
-        r0 = port.reads
-        try:
-            if simple[idx]:
-                m = spec.matrix
-                name = spec.markers[0]
-                i = scan_at(m, ref_r, ref_c)
-                if i < 0:
-                    centres[name] = None
-                else:
-                    orow, ocol = m.offsets
-                    r, c = ref_r + orow[i], ref_c + ocol[i]
-                    if spec.helper:
-                        centres[name] = (float(r), float(c))
-                    elif spec.centre == "cog":
-                        ch = cog_centre(port, r, c, ctx.d_r, ctx.aspect, clip=False)
-                        centres[name] = (ch.row, ch.col)
-                    else:
-                        # the chords of Fig. 3, as in fir.centre.chord_centre
-                        left, right = run2(r, c, True, lim_c, lim_c)
-                        mc = c + ((right - left) >> 1)
-                        up, down = run2(r, mc, False, lim_r, lim_r)
-                        mr = r + ((down - up) >> 1)
-                        left, right = run2(mr, mc, True, lim_c, lim_c)
-                        charge("centre", 1)
-                        centres[name] = (r + (down - up) / 2, mc + (right - left) / 2)
-                stats[name] = {"probes": counts["probe"] - p0, "reads": port.reads - r0}
-                continue
-            excl = None
-            if spec.exclude:
-                excl = [centres[x] for x in spec.exclude if centres.get(x) is not None]
-            mr_ = search_matrix(port, spec, ref_r, ref_c, ctx, excluded=excl)
-        except (IndexError, TimeoutError) as exc:
-            res.failed = failure_reason(exc)
-            _keep_partial(centres, exc)
-            stats[spec.markers[0]] = {"probes": counts["probe"] - p0, "reads": port.reads - r0}
-            for nm in spec.markers[1:]:
-                stats[nm] = {"probes": 0, "reads": 0}
-            return res
-        centres.update(mr_.centres)
-        _split_stats(stats, mr_.probes, counts["probe"] - p0, port.reads - r0)
-    return res
-
-
 def _keep_partial(centres: dict, exc: BaseException) -> None:
     """Keep the markers a matrix had found before a bus error or the deadline stopped it."""
     partial = getattr(exc, "partial", None)
@@ -581,3 +531,6 @@ def _split_stats(stats: dict, probes: dict, total_p: int, total_r: int | None) -
     for nm, p in probes.items():
         share = p / own if own else (1.0 if nm == next(iter(probes)) else 0.0)
         stats[nm] = {"probes": p, "reads": None if total_r is None else int(round(total_r * share))}
+
+
+from .burst import run_plan_burst  # noqa: E402  (burst builds on this module's pieces)

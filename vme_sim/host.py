@@ -23,6 +23,19 @@ not change under the reads (:meth:`Framestore.stable`), they read the
 memory's bytes with no numpy call per point; otherwise they fall back on
 ``scan`` and ``run``, which read every point at its own virtual time.
 
+A burst is the fastest way through, the way an emulator lets a CPU run a
+time slice and settles its clock at the end:
+
+* ``snapshot()``: a copy of the field's bytes as every read sees them now
+  (or None);
+* ``settle(ops, reads)``: charge ``ops`` (``{op: count}``), done one after
+  another from now, of which ``reads`` read the snapshot -- accepted only
+  when the memory holds still and, in mode ``"abandon"``, the deadline is not
+  passed over the whole time they take.  Then every read would have seen the
+  snapshot and no charge would have stopped, so the clock, counts and reads
+  end exactly where the verbs above would leave them.  Refused, nothing
+  changes and the caller does the work again with those verbs.
+
 Field coordinates (row, col) map to memory line ``2*row + parity``.  A read
 outside the memory raises :class:`vme_sim.errors.BusError` after charging
 the points before it.  In overrun mode ``"abandon"`` a charge that would pass
@@ -244,7 +257,7 @@ class HostPort:
     """
 
     __slots__ = ("_fs", "_clock", "_cost", "_abandon", "_events", "_c_data", "_c_seen",
-                 "_c_from", "_c_until", "_c_buf", "_pixel_ns", "memory", "parity", "field",
+                 "_c_from", "_c_until", "_c_buf", "_pixel_ns", "_snap", "memory", "parity", "field",
                  "deadline_ns", "overrun", "counts", "reads", "torn_reads", "deadline_hit",
                  "start_ns")
 
@@ -272,6 +285,7 @@ class HostPort:
         self._c_until = 0
         self._c_buf: memoryview | None = None    # _c_data as flat bytes (for the fast verbs)
         self._pixel_ns = self._cost["pixel"]
+        self._snap: tuple | None = None     # (now_ns, data, bytes) of the last snapshot()
 
     # -- protocol ------------------------------------------------------------------
     @property
@@ -712,6 +726,81 @@ class HostPort:
         if out >= 0:
             raise self._bus(int(rows[out]), int(cols[out]))
         raise self._deadline(op, m)
+
+    def snapshot(self) -> bytes | None:
+        """The field's bytes as a read would see them now, row-major.
+
+        Pixel (row, col) is byte ``row * FIELD_COLS + col``.  None when the
+        memory is being written at this moment, or when the port records an
+        event for every charge (a timeline needs each read's time).  A copy
+        (one pass over the memory, which also brings it into the cache for
+        what follows); reading it costs nothing until :meth:`settle`.
+        """
+        if self._events is not None:
+            return None
+        now = self._clock.now_ns
+        if self._bytes(now, now) is None:
+            return None
+        snap = self._snap
+        if snap is None or snap[1] is not self._c_data:
+            snap = (now, self._c_data, self._c_buf.tobytes())
+        elif snap[0] != now:
+            snap = (now, snap[1], snap[2])
+        self._snap = snap
+        return snap[2]
+
+    def settle(self, ops: dict, reads: int) -> bool:
+        """Charge the work done on the last :meth:`snapshot`, if it is exactly what the verbs charge.
+
+        Parameters
+        ----------
+        ops : dict
+            ``{op: count}``: the operations done since the snapshot, one after
+            another, every one at its cost in the table.
+        reads : int
+            How many of them read a pixel of the snapshot (``reads``, and
+            ``torn_reads`` when the memory holds a newer field than ``field``).
+
+        Returns
+        -------
+        bool
+            True when charged: the clock has not moved since the snapshot, the
+            memory does not change from now to the end of the work, and in mode
+            ``"abandon"`` the work ends by the deadline.  Otherwise False and
+            nothing is charged.
+        """
+        snap = self._snap
+        now = self._clock.now_ns
+        if snap is None or snap[0] != now:     # no snapshot, or taken before other work
+            return False
+        cost = self._cost
+        total = 0
+        for op, n in ops.items():
+            if n.__class__ is not int or n < 0:
+                if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 0:
+                    raise ValueError(f"count of {op!r} must be a whole number >= 0, got {n!r}")
+                n = int(n)
+            c = cost.get(op)
+            if c is None:
+                c = self._cost_of(op)
+            total += c * n
+        end = now + total
+        if self._abandon and end > self.deadline_ns:
+            return False
+        if not (self._c_from <= now and end < self._c_until and self._c_data is snap[1]):
+            if self._stable(now, end) is None or self._c_data is not snap[1]:
+                return False
+        self._snap = (end, snap[1], snap[2])      # the snapshot still holds then
+        if total:
+            self._clock.advance(total)
+        counts = self.counts
+        for op, n in ops.items():
+            if n:
+                counts[op] = counts.get(op, 0) + int(n)
+        self.reads += reads
+        if self._c_seen > self.field:
+            self.torn_reads += reads
+        return True
 
     def charge(self, op: str, count: int = 1) -> None:
         """Account for ``count`` operations ``op`` that read no pixel.

@@ -1,0 +1,286 @@
+"""A plan's chain of matrices run on a snapshot of the field, charged in one go.
+
+The verbs of a port (:mod:`fir.port`) make a Python call for every matrix
+scan and every chord; on the emulated host each call also checks the clock,
+the deadline and the memory.  When a port offers bursts
+(:func:`fir.port.burst_verbs`), :func:`run_plan_burst` instead reads a copy
+of the field's bytes, does exactly what :func:`fir.search.run_plan` does --
+the same points in the same order, the same chords, the same exclusion
+tests, the same assignment of names -- counting every operation, and then
+asks the port to settle the counts.  The port accepts only when that is
+what the verbs would have charged (the memory holds still and the deadline
+does not fall before the work ends); otherwise the caller runs the plan
+through the verbs, from the same clock time, and nothing was charged twice.
+
+Here a matrix's points are read with one C-level gather
+(:func:`operator.itemgetter` on the bytes) and the first white one found
+with one byte search; a chord's run is one ``find`` in the bytes.  The work
+charged is still only the points up to each white point found and the
+pixels each run reads, black end included: the rest of the gather is the
+emulator's own business, as a CPU emulator may decode ahead.
+
+What a burst does not do falls back on the verbs: plans with boundary
+checks, arcs, centres of gravity or a diameter check, and a field where a
+matrix point or a chord would be read outside the picture (a bus error,
+whose timing the verbs get right).  ``tests/test_burst.py`` holds the burst
+to the verbs: the same results, counts, reads and clock, field for field.
+"""
+
+from __future__ import annotations
+
+import math
+from operator import itemgetter
+
+from .plan import Plan
+from .search import FieldResult, _Ctx, _named, _split_stats
+
+__all__ = ["run_plan_burst", "compiled"]
+
+_NONZERO = bytes([0] + [1] * 255)
+"""``bytes.translate`` table: a white byte (non-zero) becomes 1."""
+
+
+def _layout(spec, ctx: _Ctx, width: int) -> tuple:
+    """One matrix laid out for a field ``width`` pixels wide, as the tuple the kernel unpacks.
+
+    ``(simple, fixed, anchor, off_r, off_c, rmin, rmax, cmin, cmax, flat, omin, gather, n,
+    orow, ocol, helper, markers, exclude, er_r, er_c, spec)``: ``flat`` the points' flat
+    offsets from the reference point; ``gather(view)`` returns the bytes at the points, in
+    scan order, from a view that starts at the least of them, ``omin``.
+    """
+    m = spec.matrix
+    orow, ocol = m.offsets
+    n = m.n_points
+    rmin, rmax, cmin, cmax = m.extent()
+    flat = [r * width + c for r, c in zip(orow, ocol)]
+    omin = min(flat) if flat else 0
+    idx = [f - omin for f in flat]
+    if n == 0:
+        gather = None
+    elif n == 1:
+        gather = lambda view, i0=idx[0]: (view[i0],)   # noqa: E731 (itemgetter of one index)
+    else:
+        gather = itemgetter(*idx)
+    return (len(spec.markers) == 1 and not spec.exclude, spec.anchor == "fixed", spec.anchor,
+            float(spec.offset[0]), float(spec.offset[1]), rmin, rmax, cmin, cmax, tuple(flat),
+            omin, gather,
+            n, orow, ocol, spec.helper, spec.markers, spec.exclude,
+            spec.exclusion_radius * ctx.d_r, spec.exclusion_radius * ctx.d_c, spec)
+
+
+def compiled(plan: Plan, ctx: _Ctx, width: int) -> tuple | None:
+    """The plan's matrices laid out for bursts on fields ``width`` wide, or None.
+
+    None when a matrix needs what bursts do not do (boundary checks, an arc,
+    the centre of gravity, a diameter check) or a chord limit is zero.  Kept
+    in ``ctx`` (one per plan).
+    """
+    try:
+        return ctx.bursts[width]
+    except KeyError:
+        pass
+    ok = ctx.lim_r > 0 and ctx.lim_c > 0 and all(
+        s.centre == "chords" and not s.bounds_check and not s.matrix.is_arc
+        and not s.diameter_check for s in plan.matrices)
+    out = tuple(_layout(s, ctx, width) for s in plan.matrices) if ok else None
+    ctx.bursts[width] = out
+    return out
+
+
+class _OffPicture(Exception):
+    """A chord would read outside the picture: leave the field to the verbs."""
+
+
+def _chords(buf: bytes, h: int, w: int, r: int, c: int, lim_r: int, lim_c: int
+            ) -> tuple[float, float, int]:
+    """The chords of Fig. 3 from white point (r, c): ``(row, col, pixels read)``.
+
+    As :func:`fir.centre.chord_centre` through ``run2``: a horizontal chord
+    through P, a vertical one through its midpoint, a horizontal one through
+    that chord's midpoint; each run stops at a black pixel (read) or after
+    its limit of white ones.  Raises :class:`_OffPicture` when a run would
+    leave the picture first.
+
+    Away from the edges a horizontal run is one search of the bytes and a
+    vertical chord one strided slice, first of only the nearer half of its
+    limit each way (most markers end well within it).
+    """
+    b = r * w + c
+    if lim_c <= c < w - lim_c:
+        j = buf.rfind(0, b - lim_c, b)
+        k = buf.find(0, b + 1, b + 1 + lim_c)
+        left = lim_c if j < 0 else b - 1 - j
+        right = lim_c if k < 0 else k - b - 1
+    else:
+        left, right = _runs(buf, b, 1, lim_c, c, w)
+    mc = c + ((right - left) >> 1)
+    b = r * w + mc
+    half = (lim_r + 1) >> 1
+    if half <= r < h - half:
+        s = buf[b - w * half:b + w * half + 1:w]
+        j = s.rfind(0, 0, half)
+        k = s.find(0, half + 1)
+        if j >= 0 and k >= 0:
+            up, down = half - 1 - j, k - half - 1
+        else:
+            up, down = _runs(buf, b, w, lim_r, r, h)
+    else:
+        up, down = _runs(buf, b, w, lim_r, r, h)
+    mr = r + ((down - up) >> 1)
+    b = mr * w + mc
+    if lim_c <= mc < w - lim_c:
+        j = buf.rfind(0, b - lim_c, b)
+        k = buf.find(0, b + 1, b + 1 + lim_c)
+        left2 = lim_c if j < 0 else b - 1 - j
+        right2 = lim_c if k < 0 else k - b - 1
+    else:
+        left2, right2 = _runs(buf, b, 1, lim_c, mc, w)
+    px = ((left + 1 if left < lim_c else lim_c) + (right + 1 if right < lim_c else lim_c)
+          + (up + 1 if up < lim_r else lim_r) + (down + 1 if down < lim_r else lim_r)
+          + (left2 + 1 if left2 < lim_c else lim_c) + (right2 + 1 if right2 < lim_c else lim_c))
+    return r + (down - up) / 2, mc + (right2 - left2) / 2, px
+
+
+def _runs(buf: bytes, b: int, step: int, lim: int, at: int, size: int) -> tuple[int, int]:
+    """White pixels before and after flat index ``b`` along ``step``, each at most ``lim``.
+
+    ``at`` is the position of ``b`` along its line (column or row) and ``size``
+    the line's length.  Each run is read up to its limit or the edge;
+    :class:`_OffPicture` when it would go on past the edge.
+    """
+    if lim <= at:
+        j = buf[b - step:b - step * (lim + 1) if b >= step * (lim + 1) else None:-step].find(0)
+        neg = lim if j < 0 else j
+    else:
+        j = buf[b - step:b - step * (at + 1) if b >= step * (at + 1) else None:-step].find(0) \
+            if at else -1
+        if j < 0:
+            raise _OffPicture
+        neg = j
+    if at + lim < size:
+        j = buf[b + step:b + step * (lim + 1):step].find(0)
+        pos = lim if j < 0 else j
+    else:
+        j = buf[b + step:b + step * (size - at):step].find(0)
+        if j < 0:
+            raise _OffPicture
+        pos = j
+    return neg, pos
+
+
+def run_plan_burst(port, plan: Plan, ctx: _Ctx, verbs, first_reference=None, start: int = 0,
+                   known: dict | None = None) -> FieldResult | None:
+    """:func:`fir.search.run_plan` as one burst, or None when the verbs must do it.
+
+    ``verbs`` is ``(snapshot, settle)`` of the port.  None when the plan is
+    not one bursts do, the port gives no snapshot, a read would leave the
+    picture, or the port refuses to settle; nothing has been charged then.
+    """
+    h, w = port.shape
+    layout = compiled(plan, ctx, w)
+    if layout is None:
+        return None
+    snapshot, settle = verbs
+    buf = snapshot()
+    if buf is None:
+        return None
+    view = memoryview(buf)
+    res = FieldResult()
+    centres = res.centres = dict.fromkeys(ctx.all_markers)
+    if known:
+        centres.update(known)
+    stats = res.markers
+    lim_r, lim_c = ctx.lim_r, ctx.lim_c
+    floor = math.floor
+    probes = pixels = n_centres = n_excl = 0
+    try:
+        for idx in range(start, len(layout)):
+            (simple, fixed, anchor, off_r, off_c, rmin, rmax, cmin, cmax, flat, omin, gather,
+             n, orow, ocol, helper, markers, exclude, er_r, er_c, spec) = layout[idx]
+            if idx == start and first_reference is not None:
+                ref_r = int(floor(first_reference[0] + 0.0 + 0.5))
+                ref_c = int(floor(first_reference[1] + 0.0 + 0.5))
+            elif fixed:
+                ref_r = int(floor(0.0 + off_r + 0.5))
+                ref_c = int(floor(0.0 + off_c + 0.5))
+            else:
+                a = centres.get(anchor)
+                if a is None:  # the anchor is missing: this matrix cannot be placed
+                    for nm in markers:
+                        stats[nm] = {"probes": 0, "reads": 0}
+                    continue
+                ref_r = int(floor(a[0] + off_r + 0.5))
+                ref_c = int(floor(a[1] + off_c + 0.5))
+            if n and (ref_r + rmin < 0 or ref_r + rmax >= h or ref_c + cmin < 0
+                      or ref_c + cmax >= w):
+                return None                  # a point may be read outside: a bus error
+            base = ref_r * w + ref_c
+            if simple:
+                # one marker: read point by point up to the first white one (usually early)
+                name = markers[0]
+                i = 0
+                for o in flat:
+                    if buf[base + o]:
+                        break
+                    i += 1
+                if i == n:
+                    centres[name] = None
+                    stats[name] = {"probes": n, "reads": n}
+                    probes += n
+                    continue
+                probes += i + 1
+                if helper:
+                    centres[name] = (float(ref_r + orow[i]), float(ref_c + ocol[i]))
+                    stats[name] = {"probes": i + 1, "reads": i + 1}
+                    continue
+                y, x, px = _chords(buf, h, w, ref_r + orow[i], ref_c + ocol[i], lim_r, lim_c)
+                centres[name] = (y, x)
+                stats[name] = {"probes": i + 1, "reads": i + 1 + px}
+                pixels += px
+                n_centres += 1
+                continue
+            # several markers, or earlier markers to exclude (3.5): as _search_general_fast,
+            # every point gathered at once (one C call), the white ones then found in turn
+            hits = bytes(gather(view[base + omin:])).translate(_NONZERO) if n else b""
+            p0, x0 = probes, pixels
+            areas = [(float(a[0]), float(a[1]), er_r, er_c)
+                     for a in (centres[x] for x in exclude if centres.get(x) is not None)]
+            want = len(markers)
+            found: list[tuple[float, float]] = []
+            seg_probes: list[int] = []
+            k0 = done = seg_start = 0
+            while k0 < n and len(found) < want:
+                k = hits.find(1, k0)
+                if k < 0:
+                    done = n
+                    break
+                done = k0 = k + 1
+                r, c = ref_r + orow[k], ref_c + ocol[k]
+                hit = False
+                for (ar, ac, rr, rc) in areas:
+                    n_excl += 1
+                    if ((r - ar) / rr) ** 2 + ((c - ac) / rc) ** 2 <= 1.0:
+                        hit = True
+                        break
+                if hit:
+                    continue
+                if helper:
+                    found.append((float(r), float(c)))
+                else:
+                    y, x, px = _chords(buf, h, w, r, c, lim_r, lim_c)
+                    pixels += px
+                    n_centres += 1
+                    found.append((y, x))
+                    areas.append((y, x, er_r, er_c))
+                seg_probes.append(done - seg_start)
+                seg_start = done
+            probes += done
+            named, own = _named(spec, ctx, found, seg_probes, done - seg_start, ref_r, ref_c)
+            centres.update(named)
+            _split_stats(stats, own, probes - p0, probes - p0 + pixels - x0)
+    except _OffPicture:
+        return None
+    ops = {"probe": probes, "pixel": pixels, "centre": n_centres, "exclusion_check": n_excl}
+    if not settle(ops, probes + pixels):
+        return None
+    return res
