@@ -12,12 +12,10 @@ what the verbs would have charged (the memory holds still and the deadline
 does not fall before the work ends); otherwise the caller runs the plan
 through the verbs, from the same clock time, and nothing was charged twice.
 
-Here a matrix's points are read with one C-level gather
-(:func:`operator.itemgetter` on the bytes) and the first white one found
-with one byte search; a chord's run is one ``find`` in the bytes.  The work
-charged is still only the points up to each white point found and the
-pixels each run reads, black end included: the rest of the gather is the
-emulator's own business, as a CPU emulator may decode ahead.
+Here a matrix point is one index into the bytes and a chord's run one
+``find`` in them (a vertical chord one strided slice); the work charged is
+what the verbs would charge: the points up to each white point found, the
+pixels each run reads, black end included, a centre and every exclusion test.
 
 What a burst does not do falls back on the verbs: plans with boundary
 checks, arcs, centres of gravity or a diameter check, and a field where a
@@ -29,43 +27,32 @@ to the verbs: the same results, counts, reads and clock, field for field.
 from __future__ import annotations
 
 import math
-from operator import itemgetter
 
 from .plan import Plan
 from .search import FieldResult, _Ctx, _named, _split_stats
 
 __all__ = ["run_plan_burst", "compiled"]
 
-_NONZERO = bytes([0] + [1] * 255)
-"""``bytes.translate`` table: a white byte (non-zero) becomes 1."""
-
 
 def _layout(spec, ctx: _Ctx, width: int) -> tuple:
     """One matrix laid out for a field ``width`` pixels wide, as the tuple the kernel unpacks.
 
-    ``(simple, fixed, anchor, off_r, off_c, rmin, rmax, cmin, cmax, flat, omin, gather, n,
-    orow, ocol, helper, markers, exclude, er_r, er_c, spec)``: ``flat`` the points' flat
-    offsets from the reference point; ``gather(view)`` returns the bytes at the points, in
-    scan order, from a view that starts at the least of them, ``omin``.
+    ``(simple, fixed_ref, anchor, off_r, off_c, rmin, rmax, cmin, cmax, flat, orow, ocol,
+    helper, markers, exclude, er_r, er_c, spec)``: ``fixed_ref`` the reference point of a
+    fixed matrix (else None), ``flat`` the points' offsets ``row * width + col`` from the
+    reference point, in scan order.
     """
     m = spec.matrix
     orow, ocol = m.offsets
-    n = m.n_points
     rmin, rmax, cmin, cmax = m.extent()
-    flat = [r * width + c for r, c in zip(orow, ocol)]
-    omin = min(flat) if flat else 0
-    idx = [f - omin for f in flat]
-    if n == 0:
-        gather = None
-    elif n == 1:
-        gather = lambda view, i0=idx[0]: (view[i0],)   # noqa: E731 (itemgetter of one index)
-    else:
-        gather = itemgetter(*idx)
-    return (len(spec.markers) == 1 and not spec.exclude, spec.anchor == "fixed", spec.anchor,
-            float(spec.offset[0]), float(spec.offset[1]), rmin, rmax, cmin, cmax, tuple(flat),
-            omin, gather,
-            n, orow, ocol, spec.helper, spec.markers, spec.exclude,
-            spec.exclusion_radius * ctx.d_r, spec.exclusion_radius * ctx.d_c, spec)
+    fixed = None
+    if spec.anchor == "fixed":    # as run_plan places it
+        fixed = (math.floor(0.0 + spec.offset[0] + 0.5), math.floor(0.0 + spec.offset[1] + 0.5))
+    return (len(spec.markers) == 1 and not spec.exclude, fixed, spec.anchor,
+            float(spec.offset[0]), float(spec.offset[1]), rmin, rmax, cmin, cmax,
+            tuple(r * width + c for r, c in zip(orow, ocol)), orow, ocol, spec.helper,
+            spec.markers, spec.exclude, spec.exclusion_radius * ctx.d_r,
+            spec.exclusion_radius * ctx.d_c, spec)
 
 
 def compiled(plan: Plan, ctx: _Ctx, width: int) -> tuple | None:
@@ -184,7 +171,6 @@ def run_plan_burst(port, plan: Plan, ctx: _Ctx, verbs, first_reference=None, sta
     buf = snapshot()
     if buf is None:
         return None
-    view = memoryview(buf)
     res = FieldResult()
     centres = res.centres = dict.fromkeys(ctx.all_markers)
     if known:
@@ -195,28 +181,28 @@ def run_plan_burst(port, plan: Plan, ctx: _Ctx, verbs, first_reference=None, sta
     probes = pixels = n_centres = n_excl = 0
     try:
         for idx in range(start, len(layout)):
-            (simple, fixed, anchor, off_r, off_c, rmin, rmax, cmin, cmax, flat, omin, gather,
-             n, orow, ocol, helper, markers, exclude, er_r, er_c, spec) = layout[idx]
+            (simple, fixed, anchor, off_r, off_c, rmin, rmax, cmin, cmax, flat, orow, ocol,
+             helper, markers, exclude, er_r, er_c, spec) = layout[idx]
             if idx == start and first_reference is not None:
-                ref_r = int(floor(first_reference[0] + 0.0 + 0.5))
-                ref_c = int(floor(first_reference[1] + 0.0 + 0.5))
-            elif fixed:
-                ref_r = int(floor(0.0 + off_r + 0.5))
-                ref_c = int(floor(0.0 + off_c + 0.5))
+                ref_r = floor(first_reference[0] + 0.0 + 0.5)
+                ref_c = floor(first_reference[1] + 0.0 + 0.5)
+            elif fixed is not None:
+                ref_r, ref_c = fixed
             else:
                 a = centres.get(anchor)
                 if a is None:  # the anchor is missing: this matrix cannot be placed
                     for nm in markers:
                         stats[nm] = {"probes": 0, "reads": 0}
                     continue
-                ref_r = int(floor(a[0] + off_r + 0.5))
-                ref_c = int(floor(a[1] + off_c + 0.5))
+                ref_r = floor(a[0] + off_r + 0.5)
+                ref_c = floor(a[1] + off_c + 0.5)
+            n = len(flat)
             if n and (ref_r + rmin < 0 or ref_r + rmax >= h or ref_c + cmin < 0
                       or ref_c + cmax >= w):
                 return None                  # a point may be read outside: a bus error
             base = ref_r * w + ref_c
             if simple:
-                # one marker: read point by point up to the first white one (usually early)
+                # one marker: the points up to the first white one
                 name = markers[0]
                 i = 0
                 for o in flat:
@@ -239,23 +225,23 @@ def run_plan_burst(port, plan: Plan, ctx: _Ctx, verbs, first_reference=None, sta
                 pixels += px
                 n_centres += 1
                 continue
-            # several markers, or earlier markers to exclude (3.5): as _search_general_fast,
-            # every point gathered at once (one C call), the white ones then found in turn
-            hits = bytes(gather(view[base + omin:])).translate(_NONZERO) if n else b""
+            # several markers, or earlier markers to exclude (3.5): as _search_general_fast
             p0, x0 = probes, pixels
             areas = [(float(a[0]), float(a[1]), er_r, er_c)
                      for a in (centres[x] for x in exclude if centres.get(x) is not None)]
             want = len(markers)
             found: list[tuple[float, float]] = []
             seg_probes: list[int] = []
-            k0 = done = seg_start = 0
-            while k0 < n and len(found) < want:
-                k = hits.find(1, k0)
-                if k < 0:
+            k = done = seg_start = 0
+            while k < n and len(found) < want:
+                while k < n and not buf[base + flat[k]]:
+                    k += 1
+                if k == n:
                     done = n
                     break
-                done = k0 = k + 1
                 r, c = ref_r + orow[k], ref_c + ocol[k]
+                k += 1
+                done = k
                 hit = False
                 for (ar, ac, rr, rc) in areas:
                     n_excl += 1

@@ -25,6 +25,7 @@ from typing import Any
 import numpy as np
 
 from .camera import AnalogField
+from .framestore import field_image
 from .video import FIELD_COLS, FIELD_ROWS
 
 __all__ = ["Digimax", "threshold_lut", "check_lut", "load_lut", "adc", "white_from",
@@ -227,17 +228,24 @@ class Digimax:
         return np.greater_equal(level, least).view(np.uint8) * np.uint8(255)
 
     def digitise(self, analog: AnalogField) -> np.ndarray:
-        """The stored field: uint8 array of shape (FIELD_ROWS, FIELD_COLS)."""
+        """The stored field: uint8 array of shape (FIELD_ROWS, FIELD_COLS).
+
+        Written into a :func:`vme_sim.framestore.field_image` (memory the host
+        reads as bytes without a copy).
+        """
         if analog.full is not None:
-            return self._apply(np.asarray(analog.full))
+            out = field_image()
+            out[...] = self._apply(np.asarray(analog.full))
+            return out
         bg = analog.background
         value = self._bg_value.get(bg)
         if value is None:
             value = self._lut[adc(bg)]
             if len(self._bg_value) < 64:
                 self._bg_value[bg] = value
-        out = np.empty((FIELD_ROWS, FIELD_COLS), np.uint8)
-        out.fill(value)
+        out = field_image()
+        if value:
+            out.fill(value)
         patches = analog.patches
         if analog.stack is not None:
             levels, places, patches = analog.stack

@@ -42,7 +42,7 @@ from .errors import BusError
 from .video import (FIELD_COLS, FIELD_ROWS, LINE_NS, MEMORY_LINES, field_start_ns,
                     row_written_ns)
 
-__all__ = ["Framestore", "MEMORIES"]
+__all__ = ["Framestore", "MEMORIES", "field_image", "image_bytes"]
 
 MEMORIES: int = 2
 """Independent memories of the Framestore-7 used for the ping-pong."""
@@ -57,6 +57,33 @@ _NEVER = 1 << 62
 
 _BLANK = np.zeros((FIELD_ROWS, FIELD_COLS), np.uint8)
 _BLANK.setflags(write=False)
+
+
+def field_image() -> np.ndarray:
+    """A new field of memory: uint8 (FIELD_ROWS, FIELD_COLS), zeros, over a bytearray.
+
+    The Digimax writes its fields into these, so that the host can read a
+    field's bytes as they are (:func:`image_bytes`) instead of copying them.
+    """
+    return np.frombuffer(bytearray(FIELD_ROWS * FIELD_COLS), np.uint8).reshape(
+        FIELD_ROWS, FIELD_COLS)
+
+
+def image_bytes(field: np.ndarray) -> bytes | bytearray | None:
+    """The bytes object a field array is a whole view of, in row-major order, or None.
+
+    Such a field was made by :func:`field_image` (or over a bytes object); for
+    any other array the caller copies (``field.tobytes()``).
+    """
+    base = field.base
+    while isinstance(base, np.ndarray):
+        base = base.base
+    if isinstance(base, memoryview):        # np.frombuffer of a bytearray holds a view of it
+        base = base.obj
+    if (isinstance(base, (bytes, bytearray)) and len(base) == field.nbytes
+            and field.dtype == np.uint8 and field.flags.c_contiguous):
+        return base
+    return None
 
 
 class _Version:

@@ -26,8 +26,7 @@ memory's bytes with no numpy call per point; otherwise they fall back on
 A burst is the fastest way through, the way an emulator lets a CPU run a
 time slice and settles its clock at the end:
 
-* ``snapshot()``: a copy of the field's bytes as every read sees them now
-  (or None);
+* ``snapshot()``: the field's bytes as every read sees them now (or None);
 * ``settle(ops, reads)``: charge ``ops`` (``{op: count}``), done one after
   another from now, of which ``reads`` read the snapshot -- accepted only
   when the memory holds still and, in mode ``"abandon"``, the deadline is not
@@ -57,7 +56,7 @@ import numpy as np
 from .clock import Clock
 from .costs import OPERATIONS, CostTable
 from .errors import BusError, FieldDeadline
-from .framestore import Framestore
+from .framestore import Framestore, image_bytes
 from .video import FIELD_COLS, FIELD_ROWS, MEMORY_LINES
 
 __all__ = ["Host", "HostPort", "OVERRUN_MODES"]
@@ -727,14 +726,15 @@ class HostPort:
             raise self._bus(int(rows[out]), int(cols[out]))
         raise self._deadline(op, m)
 
-    def snapshot(self) -> bytes | None:
-        """The field's bytes as a read would see them now, row-major.
+    def snapshot(self) -> bytes | bytearray | None:
+        """The field's bytes as a read would see them now, row-major; not to be changed.
 
         Pixel (row, col) is byte ``row * FIELD_COLS + col``.  None when the
         memory is being written at this moment, or when the port records an
-        event for every charge (a timeline needs each read's time).  A copy
-        (one pass over the memory, which also brings it into the cache for
-        what follows); reading it costs nothing until :meth:`settle`.
+        event for every charge (a timeline needs each read's time).  The
+        memory's own bytes when the field was written as a
+        :func:`~vme_sim.framestore.field_image` (as the Digimax writes them),
+        else a copy.  Reading them costs nothing until :meth:`settle`.
         """
         if self._events is not None:
             return None
@@ -743,7 +743,9 @@ class HostPort:
             return None
         snap = self._snap
         if snap is None or snap[1] is not self._c_data:
-            snap = (now, self._c_data, self._c_buf.tobytes())
+            data = self._c_data
+            b = image_bytes(data)
+            snap = (now, data, self._c_buf.tobytes() if b is None else b)
         elif snap[0] != now:
             snap = (now, snap[1], snap[2])
         self._snap = snap
