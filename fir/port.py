@@ -546,9 +546,11 @@ class ArrayPort:
 
     def settle(self, ops: dict, reads: int) -> bool:
         """Count ``ops`` and ``reads`` (nothing to charge: always True)."""
-        for op, n in ops.items():
-            if n < 0:
-                raise ValueError(f"count of {op!r} must be >= 0, got {n!r}")
+        for op, n in list(ops.items()) + [("reads", reads)]:
+            if n.__class__ is not int and (isinstance(n, bool) or not isinstance(n, np.integer)) \
+                    or n < 0:
+                what = "reads" if op == "reads" else f"count of {op!r}"
+                raise ValueError(f"{what} must be a whole number >= 0, got {n!r}")
         counts = self.counts
         for op, n in ops.items():
             if n:

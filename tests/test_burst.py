@@ -462,6 +462,21 @@ def test_settle_refuses_bad_counts(ops, match):
     assert port.counts["probe"] == 2 and type(port.counts["probe"]) is int
 
 
+@pytest.mark.parametrize("ops,reads,match", [
+    ({"probe": -1}, 0, "-1"), ({"blink": 1}, 0, "blink"), ({"probe": 1}, -7, "reads"),
+    ({"probe": 1}, 1.0, "reads"), ({"probe": 1}, True, "reads")])
+def test_settle_checks_its_arguments_before_anything_else(ops, reads, match):
+    """Bad counts or reads raise even when there is no snapshot to settle (nothing charged)."""
+    t0 = field_start_ns(1)
+    port, clock, _ = _host_port(t0)
+    with pytest.raises(ValueError, match=match):
+        port.settle(ops, reads)                 # no snapshot taken
+    port.snapshot()
+    with pytest.raises(ValueError, match=match):
+        port.settle(ops, reads)
+    assert _state(port) == ({}, 0, 0, False, t0)
+
+
 # -- 3. ArrayPort bursts ------------------------------------------------------------------------
 
 def _read_only(a):
@@ -520,6 +535,10 @@ def test_array_port_settle_counts():
     assert port.reads == 13
     with pytest.raises(ValueError, match="-3"):
         port.settle({"probe": 2, "pixel": -3}, 0)
+    for ops, reads in (({"probe": 1.5}, 1), ({"probe": True}, 1), ({"probe": 1}, -1),
+                       ({"probe": 1}, 2.0)):
+        with pytest.raises(ValueError, match="whole number"):
+            port.settle(ops, reads)
     assert port.counts == Counter({"probe": 6, "pixel": 7, "centre": 1}) and port.reads == 13
 
 

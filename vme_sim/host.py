@@ -771,10 +771,6 @@ class HostPort:
             ``"abandon"`` the work ends by the deadline.  Otherwise False and
             nothing is charged.
         """
-        snap = self._snap
-        now = self._clock.now_ns
-        if snap is None or snap[0] != now:     # no snapshot, or taken before other work
-            return False
         cost = self._cost
         total = 0
         for op, n in ops.items():
@@ -786,6 +782,14 @@ class HostPort:
             if c is None:
                 c = self._cost_of(op)
             total += c * n
+        if reads.__class__ is not int or reads < 0:
+            if isinstance(reads, bool) or not isinstance(reads, (int, np.integer)) or reads < 0:
+                raise ValueError(f"reads must be a whole number >= 0, got {reads!r}")
+            reads = int(reads)
+        snap = self._snap
+        now = self._clock.now_ns
+        if snap is None or snap[0] != now:     # no snapshot, or taken before other work
+            return False
         end = now + total
         if self._abandon and end > self.deadline_ns:
             return False
