@@ -3,7 +3,8 @@
 
 What it measures (every figure the median of ``--repeat`` repetitions; the
 methods of one section are timed in turn within each repetition, so that a
-slow patch of a noisy machine hits all of them and the ratios hold):
+slow patch of a noisy machine hits all of them, and a ratio between two
+methods is the median of their ratios within each repetition):
 
 1. FIR analysis alone: the six-marker gait trace is digitised once through
    the real camera and Digimax-7 and the stored fields are kept; then only
@@ -178,6 +179,16 @@ def interleaved(methods: dict, repeat: int) -> tuple[dict, dict]:
             outputs[name] = fn()
             seconds[name].append((time.perf_counter_ns() - t0) / 1e9)
     return seconds, outputs
+
+
+def paired_ratio(other: list[float], fir: list[float]) -> float:
+    """FIR's speed over another method's: the median over repetitions of their time ratio.
+
+    Each repetition times the methods one after the other, so a ratio taken within one
+    repetition sees the machine in one state; its median holds better on a busy machine
+    than the ratio of the two medians (which may come from different repetitions).
+    """
+    return statistics.median(o / f for o, f in zip(other, fir))
 
 
 def rate(times: list[float], n: int) -> dict:
@@ -389,6 +400,7 @@ def section_analysis(fields, truths, plan, repeat: int, costs: CostTable) -> dic
     probes = [r[1] for r in host]
     used = [r[3] for r in host]
     return {"fields": n, "rates": {k: rate(v, n) for k, v in seconds.items()},
+            "paired": {k: paired_ratio(seconds[k], seconds["fir"]) for k in seconds},
             "accuracy": acc, "tolerance": tol, "skipped": skipped,
             "arrayport_same_centres": same,
             "probes_per_field_mean": float(np.mean(probes)),
@@ -685,10 +697,11 @@ def summarise(machine, pin, an, pipe, mem, scal, args) -> dict:
         "realtime_factor": pipe["rates"]["trace"]["median"] / FIELDS_PER_S,
         "realtime_factor_gait": pipe["rates"]["gait"]["median"] / FIELDS_PER_S,
     }
+    paired = an["paired"]
     for key in MODERN:
         out[f"{key}_fields_per_s"] = r[key]["median"] if key in r else None
-        out[f"ratio_fir_vs_{key}"] = fir / r[key]["median"] if key in r else None
-    out["ratio_fir_vs_arrayport"] = fir / r["fir_arrayport"]["median"]
+        out[f"ratio_fir_vs_{key}"] = paired[key] if key in r else None
+    out["ratio_fir_vs_arrayport"] = paired["fir_arrayport"]
     out["ratio_pipeline_vs_fir"] = out["pipeline_fields_per_s"] / fir
     if mem is not None:
         out.update({"peak_rss_mb_short": mem["short"]["peak_rss_mb"],
@@ -706,7 +719,8 @@ def summarise(machine, pin, an, pipe, mem, scal, args) -> dict:
     fc = out["findcontours_fields_per_s"]
     out["targets"] = {
         "fir_at_least_findcontours": {"target": fc, "measured": fir,
-                                      "met": None if fc is None else fir >= fc},
+                                      "met": None if fc is None
+                                      else out["ratio_fir_vs_findcontours"] >= 1.0},
         "pipeline_at_least_2500_fields_per_s": {"target": PIPELINE_TARGET_FPS,
                                                 "measured": out["pipeline_fields_per_s"],
                                                 "met": out["pipeline_fields_per_s"] >= PIPELINE_TARGET_FPS},
@@ -859,7 +873,8 @@ def print_text(s: dict, profile_text: str | None) -> None:
             detail = "" if v["measured"] is None else f"growth {v['measured']:+.1f} MB"
         elif name == "fir_at_least_findcontours":
             detail = (f"{_f(v['measured'])} vs {_f(v['target'])} fields/s, ratio "
-                      f"{_f(s['ratio_fir_vs_findcontours'], '{:.2f}')}")
+                      f"{_f(s['ratio_fir_vs_findcontours'], '{:.2f}')} (median of the "
+                      f"repetitions' own ratios)")
         else:
             detail = f"{_f(v['measured'])} fields/s, {s['realtime_factor']:.1f}x real time"
         w(f"   {label:<40} {met:<12} {detail}\n")
