@@ -92,6 +92,7 @@ SIZE_FACTORS = (0.5, 0.75, 1.0, 1.5, 2.0)
 QUICK_SIZE_FACTORS = (0.5, 1.0, 2.0)
 FLAT_TOLERANCE = 0.05                # memory is "flat" if the long run peaks within 5 % ...
 FLAT_TOLERANCE_MB = 5.0              # ... or 5 MB of the short one, whichever is larger
+MIN_TIMING_S = 0.25                  # sections 1-3: each timing lasts at least this long
 _EIGHT = np.ones((3, 3), bool)       # 8-connectivity, as OpenCV uses
 
 
@@ -164,20 +165,31 @@ def machine_info() -> dict:
 # timing
 # ----------------------------------------------------------------------------------------------
 
-def interleaved(methods: dict, repeat: int) -> tuple[dict, dict]:
+def interleaved(methods: dict, repeat: int, min_seconds: float = 0.0) -> tuple[dict, dict]:
     """Time each callable ``repeat`` times, in turn within each repetition, after one warm-up.
 
-    Returns ``(seconds, outputs)``: the list of wall times (s) of each method
-    and the output of its last call.
+    With ``min_seconds``, a method whose warm-up call took less is called
+    several times in a row within each repetition (as many as make up about
+    ``min_seconds``) and the time of one call is their mean: a timing of a few
+    milliseconds is at the mercy of one busy moment of the machine.
+
+    Returns ``(seconds, outputs)``: the list of wall times (s) of one call of
+    each method, one per repetition, and the output of its last call.
     """
-    outputs = {name: fn() for name, fn in methods.items()}          # warm-up
+    outputs, calls = {}, {}
+    for name, fn in methods.items():                                # warm-up
+        t0 = time.perf_counter_ns()
+        outputs[name] = fn()
+        took = (time.perf_counter_ns() - t0) / 1e9
+        calls[name] = max(1, math.ceil(min_seconds / took)) if took > 0 else 1
     seconds: dict[str, list[float]] = {name: [] for name in methods}
     for _ in range(repeat):
         for name, fn in methods.items():
             gc.collect()
             t0 = time.perf_counter_ns()
-            outputs[name] = fn()
-            seconds[name].append((time.perf_counter_ns() - t0) / 1e9)
+            for _ in range(calls[name]):
+                outputs[name] = fn()
+            seconds[name].append((time.perf_counter_ns() - t0) / 1e9 / calls[name])
     return seconds, outputs
 
 
@@ -386,7 +398,7 @@ def section_analysis(fields, truths, plan, repeat: int, costs: CostTable) -> dic
         else:
             skipped[key] = f"{label}: skipped, {module} is not installed " \
                            f"(pip install -r benchmarks/requirements.txt)"
-    seconds, outputs = interleaved(methods, repeat)
+    seconds, outputs = interleaved(methods, repeat, min_seconds=MIN_TIMING_S)
     tol = plan.marker_diameter / 2
     host = outputs["fir"]
     results = [r[0] for r in host]
@@ -419,7 +431,8 @@ def section_pipeline(trace_scene, n_trace: int, n_gait: int, repeat: int, plan, 
         return n
 
     seconds, _ = interleaved({"trace": lambda: run(trace_scene, n_trace, "trace"),
-                              "gait": lambda: run(gait, n_gait, "gait")}, repeat)
+                              "gait": lambda: run(gait, n_gait, "gait")}, repeat,
+                             min_seconds=MIN_TIMING_S)
     return {"fields_trace": n_trace, "fields_gait": n_gait,
             "rates": {"trace": rate(seconds["trace"], n_trace),
                       "gait": rate(seconds["gait"], n_gait)},
@@ -766,7 +779,9 @@ def print_text(s: dict, profile_text: str | None) -> None:
     w("  pinned:   " + (f"to CPU {pin['cpu']} (os.sched_setaffinity; {pin['cpus_allowed_before']} "
                         f"allowed before)\n" if pin["pinned"] else f"no ({pin['why']})\n"))
     w(f"  each figure: median of {s['repeat']} repetitions (after one warm-up), methods "
-      f"interleaved within each repetition" + ("; QUICK run" if s["quick"] else "") + "\n\n")
+      f"interleaved within each repetition; in sections 1-3 a timing repeats its pass over "
+      f"the fields for at least {MIN_TIMING_S:g} s" + ("; QUICK run" if s["quick"] else "")
+      + "\n\n")
 
     a, r = s["analysis"], s["rates"]["analysis"]
     w(f"1. FIR analysis alone, {a['fields']} stored fields of {Path(s['trace']).name} "

@@ -739,15 +739,17 @@ class HostPort:
         if self._events is not None:
             return None
         now = self._clock.now_ns
-        if self._bytes(now, now) is None:
+        if self._stable(now, now) is None:
             return None
         snap = self._snap
-        if snap is None or snap[1] is not self._c_data:
-            data = self._c_data
+        data = self._c_data
+        if snap is None or snap[1] is not data:
             b = image_bytes(data)
-            snap = (now, data, self._c_buf.tobytes() if b is None else b)
+            if b is None:
+                b = self._bytes(now, now).tobytes()
+            snap = (now, data, b)
         elif snap[0] != now:
-            snap = (now, snap[1], snap[2])
+            snap = (now, data, snap[2])
         self._snap = snap
         return snap[2]
 
@@ -777,7 +779,6 @@ class HostPort:
             if n.__class__ is not int or n < 0:
                 if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 0:
                     raise ValueError(f"count of {op!r} must be a whole number >= 0, got {n!r}")
-                n = int(n)
             c = cost.get(op)
             if c is None:
                 c = self._cost_of(op)
@@ -802,7 +803,7 @@ class HostPort:
         counts = self.counts
         for op, n in ops.items():
             if n:
-                counts[op] = counts.get(op, 0) + int(n)
+                counts[op] = counts.get(op, 0) + (n if n.__class__ is int else int(n))
         self.reads += reads
         if self._c_seen > self.field:
             self.torn_reads += reads
