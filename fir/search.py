@@ -458,6 +458,13 @@ def run_plan(port, plan: Plan, *, first_reference: tuple[float, float] | None = 
         Every marker of the plan (helpers included) in ``centres``.  A read
         outside the picture or the port's deadline ends the field with
         ``failed`` set; markers found before are kept.
+
+    Notes
+    -----
+    On a port that offers bursts (:func:`fir.port.burst_verbs`) the plan is
+    first run as one (:func:`fir.burst.run_plan_burst`); when the port
+    refuses to settle it, or the plan or field is one bursts leave alone, it
+    runs through the port's verbs, with the same result and charges.
     """
     ctx = _ctx(plan)
     bv = burst_verbs(port)
