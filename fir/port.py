@@ -121,7 +121,31 @@ class PixelPort(Protocol):
         ...
 
 
-_FAST: dict[type, tuple | None] = {}
+_FAST_NAMES = frozenset(("scan", "run", "scan_at", "run2"))
+_BURST_NAMES = _FAST_NAMES | {"snapshot", "settle"}
+_VERBS: dict[tuple[type, str, str], tuple | None] = {}
+
+
+def _verb_pair(port, names: frozenset, first: str, second: str) -> tuple | None:
+    """Bound ``first`` and ``second`` of ``port`` if one class of it defines all ``names``.
+
+    None when the verbs come from different classes (a subclass overriding some), when one
+    is missing, or when the instance replaced one of ``names`` (checked per call; the
+    class's answer is kept).
+    """
+    cls = port.__class__
+    key = (cls, first, second)
+    try:
+        f = _VERBS[key]
+    except KeyError:
+        f = None
+        owners = {next((k for k in cls.__mro__ if n in k.__dict__), None) for n in names}
+        if len(owners) == 1 and None not in owners:
+            f = (getattr(cls, first), getattr(cls, second), cls.__dictoffset__ != 0)
+        _VERBS[key] = f
+    if f is None or (f[2] and not names.isdisjoint(port.__dict__)):
+        return None
+    return f[0].__get__(port, cls), f[1].__get__(port, cls)
 
 
 def fast_verbs(port) -> tuple | None:
@@ -133,28 +157,7 @@ def fast_verbs(port) -> tuple | None:
     a subclass that overrides ``scan`` or ``run``, and a port whose ``scan`` or
     ``run`` was replaced on the instance are read with the plain verbs.
     """
-    cls = port.__class__
-    try:
-        f = _FAST[cls]
-    except KeyError:
-        f = None
-        owners = set()
-        for name in ("scan", "run", "scan_at", "run2"):
-            owners.add(next((k for k in cls.__mro__ if name in k.__dict__), None))
-        if len(owners) == 1 and None not in owners:
-            f = (cls.scan_at, cls.run2, cls.__dictoffset__ != 0)
-        _FAST[cls] = f
-    if f is None:
-        return None
-    if f[2]:
-        d = port.__dict__
-        if "scan" in d or "run" in d or "scan_at" in d or "run2" in d:
-            return None
-    return f[0].__get__(port, cls), f[1].__get__(port, cls)
-
-
-_BURST: dict[type, tuple | None] = {}
-_BURST_NAMES = frozenset(("scan", "run", "scan_at", "run2", "snapshot", "settle"))
+    return _verb_pair(port, _FAST_NAMES, "scan_at", "run2")
 
 
 def burst_verbs(port) -> tuple | None:
@@ -164,22 +167,7 @@ def burst_verbs(port) -> tuple | None:
     ``run2`` (see :func:`fast_verbs`) also defines ``snapshot`` and
     ``settle``, and none of the six was replaced on the instance.
     """
-    cls = port.__class__
-    try:
-        f = _BURST[cls]
-    except KeyError:
-        f = None
-        owners = set()
-        for name in _BURST_NAMES:
-            owners.add(next((k for k in cls.__mro__ if name in k.__dict__), None))
-        if len(owners) == 1 and None not in owners:
-            f = (cls.snapshot, cls.settle, cls.__dictoffset__ != 0)
-        _BURST[cls] = f
-    if f is None:
-        return None
-    if f[2] and not _BURST_NAMES.isdisjoint(port.__dict__):
-        return None
-    return f[0].__get__(port, cls), f[1].__get__(port, cls)
+    return _verb_pair(port, _BURST_NAMES, "snapshot", "settle")
 
 
 class ForwardingPort:
