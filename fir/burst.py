@@ -3,8 +3,8 @@
 The verbs of a port (:mod:`fir.port`) make a Python call for every matrix
 scan and every chord; on the emulated host each call also checks the clock,
 the deadline and the memory.  When a port offers bursts
-(:func:`fir.port.burst_verbs`), :func:`run_plan_burst` instead reads a copy
-of the field's bytes, does exactly what :func:`fir.search.run_plan` does --
+(:func:`fir.port.burst_verbs`), :func:`run_plan_burst` instead reads the
+field's bytes (a snapshot), does exactly what :func:`fir.search.run_plan` does --
 the same points in the same order, the same chords, the same exclusion
 tests, the same assignment of names -- counting every operation, and then
 asks the port to settle the counts.  The port accepts only when that is
@@ -16,6 +16,13 @@ Here a matrix point is one index into the bytes and a chord's run one
 ``find`` in them (a vertical chord one strided slice); the work charged is
 what the verbs would charge: the points up to each white point found, the
 pixels each run reads, black end included, a centre and every exclusion test.
+
+The burst of a plan is ``run_plan``'s loop unrolled for that plan: Python
+source with one block a matrix and the matrix's numbers written in, compiled
+once per plan and field width (:func:`compiled`; read it with
+:func:`burst_source`), as :mod:`dataclasses` writes the ``__init__`` of a
+class.  That saves the loop's unpacking and branching on every matrix of
+every field, about a twentieth of the analysis's time (docs/performance.md).
 
 What a burst does not do falls back on the verbs: plans with boundary
 checks, arcs, centres of gravity or a diameter check, and a field where a
@@ -31,47 +38,177 @@ import math
 from .plan import Plan
 from .search import FieldResult, _Ctx, _named, _split_stats
 
-__all__ = ["run_plan_burst", "compiled"]
+__all__ = ["run_plan_burst", "compiled", "burst_source"]
 
 
-def _layout(spec, ctx: _Ctx, width: int) -> tuple:
-    """One matrix laid out for a field ``width`` pixels wide, as the tuple the kernel unpacks.
+def _source(plan: Plan, ctx: _Ctx, width: int) -> tuple[str, dict] | None:
+    """Python source of the plan's burst for fields ``width`` wide, and the names it uses.
 
-    ``(simple, fixed_ref, anchor, off_r, off_c, rmin, rmax, cmin, cmax, flat, orow, ocol,
-    helper, markers, exclude, er_r, er_c, spec)``: ``fixed_ref`` the reference point of a
-    fixed matrix (else None), ``flat`` the points' offsets ``row * width + col`` from the
-    reference point, in scan order.
+    One block a matrix, in plan order, with the matrix's numbers written in: it
+    is :func:`fir.search.run_plan`'s loop unrolled for this plan (the same
+    placement, points, chords, exclusion tests and names; ``tests/test_burst.py``
+    holds the two to each other).  Every marker's centre is a local variable
+    ``m<j>``.  None when the plan needs what bursts do not do.
     """
-    m = spec.matrix
-    orow, ocol = m.offsets
-    rmin, rmax, cmin, cmax = m.extent()
-    fixed = None
-    if spec.anchor == "fixed":    # as run_plan places it
-        fixed = (math.floor(0.0 + spec.offset[0] + 0.5), math.floor(0.0 + spec.offset[1] + 0.5))
-    return (len(spec.markers) == 1 and not spec.exclude, fixed, spec.anchor,
-            float(spec.offset[0]), float(spec.offset[1]), rmin, rmax, cmin, cmax,
-            tuple(r * width + c for r, c in zip(orow, ocol)), orow, ocol, spec.helper,
-            spec.markers, spec.exclude, spec.exclusion_radius * ctx.d_r,
-            spec.exclusion_radius * ctx.d_c, spec)
+    if not (ctx.lim_r > 0 and ctx.lim_c > 0):
+        return None
+    names = ctx.all_markers
+    var = {nm: f"m{j}" for j, nm in enumerate(names)}
+    for spec in plan.matrices:
+        if (spec.centre != "chords" or spec.bounds_check or spec.matrix.is_arc
+                or spec.diameter_check or any(x not in var for x in spec.exclude)
+                or (spec.anchor != "fixed" and spec.anchor not in var)):
+            return None
+    lim = f"{ctx.lim_r}, {ctx.lim_c}"
+    consts: dict = {}
+    out = ["def burst(buf, h, w, settle, start, first_reference, known):",
+           "    probes = pixels = n_centres = n_excl = 0",
+           "    stats = {}",
+           "    if known:"]
+    out += [f"        {var[nm]} = known.get({nm!r})" for nm in names]
+    out += ["    else:", "        " + " = ".join(var[nm] for nm in names) + " = None", "    try:"]
+    for idx, spec in enumerate(plan.matrices):
+        m = spec.matrix
+        orow, ocol = m.offsets
+        n = m.n_points
+        rmin, rmax, cmin, cmax = m.extent()
+        consts[f"F{idx}"] = tuple(r * width + c for r, c in zip(orow, ocol))
+        consts[f"R{idx}"], consts[f"C{idx}"] = orow, ocol
+        off_r, off_c = float(spec.offset[0]), float(spec.offset[1])
+        zero = "; ".join(f"stats[{nm!r}] = {{'probes': 0, 'reads': 0}}" for nm in spec.markers)
+        b = [f"        # matrix {idx}: {', '.join(spec.markers)}",
+             f"        if start <= {idx}:",
+             f"            if start == {idx} and first_reference is not None:",
+             "                rr = floor(first_reference[0] + 0.0 + 0.5)",
+             "                rc = floor(first_reference[1] + 0.0 + 0.5)"]
+        if spec.anchor == "fixed":
+            b += ["            else:",
+                  f"                rr, rc = {math.floor(0.0 + off_r + 0.5)}, "
+                  f"{math.floor(0.0 + off_c + 0.5)}"]
+        else:
+            a = var[spec.anchor]
+            b += [f"            elif {a} is None:    # the anchor is missing: not placed",
+                  f"                rr = None; {zero}",
+                  "            else:",
+                  f"                rr = floor({a}[0] + {off_r!r} + 0.5)",
+                  f"                rc = floor({a}[1] + {off_c!r} + 0.5)"]
+        b += ["            if True:" if spec.anchor == "fixed" else "            if rr is not None:"]
+        body = []
+        if n:
+            body += [f"if rr + {rmin} < 0 or rr + {rmax} >= h or rc + {cmin} < 0 "
+                     f"or rc + {cmax} >= w:",
+                     "    return None    # a point may be read outside: a bus error"]
+        body += ["base = rr * w + rc"]
+        if len(spec.markers) == 1 and not spec.exclude:
+            nm = spec.markers[0]
+            v = var[nm]
+            body += ["i = 0",
+                     f"for o in F{idx}:",
+                     "    if buf[base + o]:",
+                     "        break",
+                     "    i += 1",
+                     f"if i == {n}:",
+                     f"    {v} = None",
+                     f"    stats[{nm!r}] = {{'probes': {n}, 'reads': {n}}}",
+                     f"    probes += {n}",
+                     "else:",
+                     "    probes += i + 1"]
+            if spec.helper:
+                body += [f"    {v} = (float(rr + R{idx}[i]), float(rc + C{idx}[i]))",
+                         f"    stats[{nm!r}] = {{'probes': i + 1, 'reads': i + 1}}"]
+            else:
+                body += [f"    y, x, px = _chords(buf, h, w, rr + R{idx}[i], rc + C{idx}[i], "
+                         f"{lim})",
+                         f"    {v} = (y, x)",
+                         f"    stats[{nm!r}] = {{'probes': i + 1, 'reads': i + 1 + px}}",
+                         "    pixels += px",
+                         "    n_centres += 1"]
+        else:
+            # several markers, or earlier markers to exclude (3.5): as _search_general_fast
+            er = f"{spec.exclusion_radius * ctx.d_r!r}, {spec.exclusion_radius * ctx.d_c!r}"
+            consts[f"SPEC{idx}"] = spec
+            body += ["p0, x0 = probes, pixels", "areas = []"]
+            for x in spec.exclude:
+                body += [f"if {var[x]} is not None:",
+                         f"    areas.append((float({var[x]}[0]), float({var[x]}[1]), {er}))"]
+            body += ["found = []",
+                     "seg_probes = []",
+                     "k = done = seg_start = 0",
+                     f"while k < {n} and len(found) < {len(spec.markers)}:",
+                     f"    while k < {n} and not buf[base + F{idx}[k]]:",
+                     "        k += 1",
+                     f"    if k == {n}:",
+                     f"        done = {n}",
+                     "        break",
+                     f"    r, c = rr + R{idx}[k], rc + C{idx}[k]",
+                     "    k += 1",
+                     "    done = k",
+                     "    hit = False",
+                     "    for (ar, ac, er_r, er_c) in areas:",
+                     "        n_excl += 1",
+                     "        if ((r - ar) / er_r) ** 2 + ((c - ac) / er_c) ** 2 <= 1.0:",
+                     "            hit = True",
+                     "            break",
+                     "    if hit:",
+                     "        continue"]
+            if spec.helper:
+                body += ["    found.append((float(r), float(c)))"]
+            else:
+                body += [f"    y, x, px = _chords(buf, h, w, r, c, {lim})",
+                         "    pixels += px",
+                         "    n_centres += 1",
+                         "    found.append((y, x))",
+                         f"    areas.append((y, x, {er}))"]
+            body += ["    seg_probes.append(done - seg_start)",
+                     "    seg_start = done",
+                     "probes += done",
+                     f"named, own = _named(SPEC{idx}, ctx, found, seg_probes, done - seg_start, "
+                     "rr, rc)"]
+            body += [f"{var[nm]} = named[{nm!r}]" for nm in spec.markers]
+            body += ["_split_stats(stats, own, probes - p0, probes - p0 + pixels - x0)"]
+        out += b + ["                " + line for line in body]
+    out += ["    except _OffPicture:",
+            "        return None",
+            "    if not settle({'probe': probes, 'pixel': pixels, 'centre': n_centres, "
+            "'exclusion_check': n_excl}, probes + pixels):",
+            "        return None",
+            "    centres = {" + ", ".join(f"{nm!r}: {var[nm]}" for nm in names) + "}",
+            "    if known:",
+            "        for nm, c in known.items():",
+            "            centres.setdefault(nm, c)",
+            "    return FieldResult(centres, None, stats)"]
+    consts.update(floor=math.floor, _chords=_chords, _named=_named, _split_stats=_split_stats,
+                  _OffPicture=_OffPicture, FieldResult=FieldResult, ctx=ctx)
+    return "\n".join(out) + "\n", consts
 
 
-def compiled(plan: Plan, ctx: _Ctx, width: int) -> tuple | None:
-    """The plan's matrices laid out for bursts on fields ``width`` wide, or None.
+def compiled(plan: Plan, ctx: _Ctx, width: int):
+    """The plan's burst for fields ``width`` wide (a function, made once per plan), or None.
 
     None when a matrix needs what bursts do not do (boundary checks, an arc,
     the centre of gravity, a diameter check) or a chord limit is zero.  Kept
-    in ``ctx`` (one per plan).
+    in ``ctx`` (one per plan).  Its source: :func:`burst_source`.
     """
     try:
         return ctx.bursts[width]
     except KeyError:
         pass
-    ok = ctx.lim_r > 0 and ctx.lim_c > 0 and all(
-        s.centre == "chords" and not s.bounds_check and not s.matrix.is_arc
-        and not s.diameter_check for s in plan.matrices)
-    out = tuple(_layout(s, ctx, width) for s in plan.matrices) if ok else None
-    ctx.bursts[width] = out
-    return out
+    made = _source(plan, ctx, width)
+    fn = None
+    if made is not None:
+        src, consts = made
+        code = compile(src, f"<burst of plan {plan.name!r}, {width} pixels wide>", "exec")
+        exec(code, consts)
+        fn = consts["burst"]
+    ctx.bursts[width] = fn
+    return fn
+
+
+def burst_source(plan: Plan, width: int) -> str | None:
+    """The Python source :func:`compiled` makes for ``plan`` (to read or debug), or None."""
+    from .search import _ctx
+    made = _source(plan, _ctx(plan), width)
+    return None if made is None else made[0]
 
 
 class _OffPicture(Exception):
@@ -159,109 +296,10 @@ def run_plan_burst(port, plan: Plan, ctx: _Ctx, verbs, first_reference=None, sta
     picture, or the port refuses to settle; nothing has been charged then.
     """
     h, w = port.shape
-    layout = compiled(plan, ctx, w)
-    if layout is None:
+    burst = compiled(plan, ctx, w)
+    if burst is None:
         return None
-    snapshot, settle = verbs
-    buf = snapshot()
+    buf = verbs[0]()
     if buf is None:
         return None
-    res = FieldResult()
-    centres = res.centres = dict.fromkeys(ctx.all_markers)
-    if known:
-        centres.update(known)
-    stats = res.markers
-    lim_r, lim_c = ctx.lim_r, ctx.lim_c
-    floor = math.floor
-    probes = pixels = n_centres = n_excl = 0
-    try:
-        for idx in range(start, len(layout)):
-            (simple, fixed, anchor, off_r, off_c, rmin, rmax, cmin, cmax, flat, orow, ocol,
-             helper, markers, exclude, er_r, er_c, spec) = layout[idx]
-            if idx == start and first_reference is not None:
-                ref_r = floor(first_reference[0] + 0.0 + 0.5)
-                ref_c = floor(first_reference[1] + 0.0 + 0.5)
-            elif fixed is not None:
-                ref_r, ref_c = fixed
-            else:
-                a = centres.get(anchor)
-                if a is None:  # the anchor is missing: this matrix cannot be placed
-                    for nm in markers:
-                        stats[nm] = {"probes": 0, "reads": 0}
-                    continue
-                ref_r = floor(a[0] + off_r + 0.5)
-                ref_c = floor(a[1] + off_c + 0.5)
-            n = len(flat)
-            if n and (ref_r + rmin < 0 or ref_r + rmax >= h or ref_c + cmin < 0
-                      or ref_c + cmax >= w):
-                return None                  # a point may be read outside: a bus error
-            base = ref_r * w + ref_c
-            if simple:
-                # one marker: the points up to the first white one
-                name = markers[0]
-                i = 0
-                for o in flat:
-                    if buf[base + o]:
-                        break
-                    i += 1
-                if i == n:
-                    centres[name] = None
-                    stats[name] = {"probes": n, "reads": n}
-                    probes += n
-                    continue
-                probes += i + 1
-                if helper:
-                    centres[name] = (float(ref_r + orow[i]), float(ref_c + ocol[i]))
-                    stats[name] = {"probes": i + 1, "reads": i + 1}
-                    continue
-                y, x, px = _chords(buf, h, w, ref_r + orow[i], ref_c + ocol[i], lim_r, lim_c)
-                centres[name] = (y, x)
-                stats[name] = {"probes": i + 1, "reads": i + 1 + px}
-                pixels += px
-                n_centres += 1
-                continue
-            # several markers, or earlier markers to exclude (3.5): as _search_general_fast
-            p0, x0 = probes, pixels
-            areas = [(float(a[0]), float(a[1]), er_r, er_c)
-                     for a in (centres[x] for x in exclude if centres.get(x) is not None)]
-            want = len(markers)
-            found: list[tuple[float, float]] = []
-            seg_probes: list[int] = []
-            k = done = seg_start = 0
-            while k < n and len(found) < want:
-                while k < n and not buf[base + flat[k]]:
-                    k += 1
-                if k == n:
-                    done = n
-                    break
-                r, c = ref_r + orow[k], ref_c + ocol[k]
-                k += 1
-                done = k
-                hit = False
-                for (ar, ac, rr, rc) in areas:
-                    n_excl += 1
-                    if ((r - ar) / rr) ** 2 + ((c - ac) / rc) ** 2 <= 1.0:
-                        hit = True
-                        break
-                if hit:
-                    continue
-                if helper:
-                    found.append((float(r), float(c)))
-                else:
-                    y, x, px = _chords(buf, h, w, r, c, lim_r, lim_c)
-                    pixels += px
-                    n_centres += 1
-                    found.append((y, x))
-                    areas.append((y, x, er_r, er_c))
-                seg_probes.append(done - seg_start)
-                seg_start = done
-            probes += done
-            named, own = _named(spec, ctx, found, seg_probes, done - seg_start, ref_r, ref_c)
-            centres.update(named)
-            _split_stats(stats, own, probes - p0, probes - p0 + pixels - x0)
-    except _OffPicture:
-        return None
-    ops = {"probe": probes, "pixel": pixels, "centre": n_centres, "exclusion_check": n_excl}
-    if not settle(ops, probes + pixels):
-        return None
-    return res
+    return burst(buf, h, w, verbs[1], start, first_reference, known)
