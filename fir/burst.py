@@ -36,7 +36,7 @@ from __future__ import annotations
 import math
 
 from .plan import Plan
-from .search import FieldResult, _Ctx, _named, _split_stats
+from .search import FieldResult, _assign, _Ctx
 
 __all__ = ["run_plan_burst", "compiled", "burst_source"]
 
@@ -161,11 +161,8 @@ def _source(plan: Plan, ctx: _Ctx, width: int) -> tuple[str, dict] | None:
                          f"    areas.append((y, x, {er}))"]
             body += ["    seg_probes.append(done - seg_start)",
                      "    seg_start = done",
-                     "probes += done",
-                     f"named, own = _named(SPEC{idx}, ctx, found, seg_probes, done - seg_start, "
-                     "rr, rc)"]
-            body += [f"{var[nm]} = named[{nm!r}]" for nm in spec.markers]
-            body += ["_split_stats(stats, own, probes - p0, probes - p0 + pixels - x0)"]
+                     "probes += done"]
+            body += _naming(spec, var, idx, ctx.aspect)
         out += b + ["                " + line for line in body]
     out += ["    except _OffPicture:",
             "        return None",
@@ -177,9 +174,49 @@ def _source(plan: Plan, ctx: _Ctx, width: int) -> tuple[str, dict] | None:
             "        for nm, c in known.items():",
             "            centres.setdefault(nm, c)",
             "    return FieldResult(centres, None, stats)"]
-    consts.update(floor=math.floor, _chords=_chords, _named=_named, _split_stats=_split_stats,
-                  _OffPicture=_OffPicture, FieldResult=FieldResult, ctx=ctx)
+    consts.update(floor=math.floor, _chords=_chords, _assign=_assign,
+                  _OffPicture=_OffPicture, FieldResult=FieldResult)
     return "\n".join(out) + "\n", consts
+
+
+def _naming(spec, var: dict, idx: int, aspect: float) -> list[str]:
+    """Lines naming a matrix's found centres and splitting its counts among its markers.
+
+    As :func:`fir.search._named` (nearest expected places, ``_assign``; the
+    points after the last centre go to the first marker not found, else to the
+    last named) and :func:`fir.search._split_stats` (reads in proportion to each
+    marker's points), written out for the matrix's markers.
+    """
+    markers = spec.markers
+    v = [var[nm] for nm in markers]
+    p = [f"p{idx}_{j}" for j in range(len(markers))]
+    if len(markers) == 1:                # one marker with exclusion areas: all is its own
+        return [f"{v[0]} = found[0] if found else None",
+                f"stats[{markers[0]!r}] = {{'probes': probes - p0, "
+                f"'reads': probes - p0 + pixels - x0}}"]
+    lines = [" = ".join(v) + " = None", " = ".join(p) + " = 0",
+             f"names = _assign(SPEC{idx}, found, rr, rc, {aspect!r})",
+             "for pos, nm, p in zip(found, names, seg_probes):"]
+    for j, nm in enumerate(markers):
+        lines += [f"    {'if' if j == 0 else 'elif'} nm == {nm!r}:",
+                  f"        {v[j]} = pos",
+                  f"        {p[j]} = p"]
+    lines += [f"if len(found) < {len(markers)}:"]
+    for j in range(len(markers)):
+        lines += [f"    {'if' if j == 0 else 'elif'} {v[j]} is None:",
+                  f"        {p[j]} += done - seg_start"]
+    lines += ["elif found:", "    last = names[-1]"]
+    for j, nm in enumerate(markers):
+        lines += [f"    {'if' if j == 0 else 'elif'} last == {nm!r}:",
+                  f"        {p[j]} += done - seg_start"]
+    lines += [f"own = {' + '.join(p)}", "reads = probes - p0 + pixels - x0", "if own:"]
+    lines += [f"    stats[{nm!r}] = {{'probes': {p[j]}, 'reads': round(reads * ({p[j]} / own))}}"
+              for j, nm in enumerate(markers)]
+    lines += ["else:"]
+    lines += [f"    stats[{nm!r}] = {{'probes': {p[j]}, "
+              f"'reads': round(reads * {1.0 if j == 0 else 0.0!r})}}"
+              for j, nm in enumerate(markers)]
+    return lines
 
 
 def compiled(plan: Plan, ctx: _Ctx, width: int):
