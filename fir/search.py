@@ -389,7 +389,10 @@ def _named(spec: MatrixSpec, ctx: _Ctx, found, seg_probes, tail: int, ref_row, r
         centres[name] = pos
         probes[name] = p
     if len(found) < len(markers):
-        probes[next(nm for nm in markers if centres[nm] is None)] += tail
+        for nm in markers:
+            if centres[nm] is None:         # the first marker not found
+                probes[nm] += tail
+                break
     elif found:
         probes[name] += tail
     return centres, probes
@@ -535,9 +538,11 @@ def _split_stats(stats: dict, probes: dict, total_p: int, total_r: int | None) -
         stats[nm] = {"probes": total_p, "reads": total_r}
         return
     own = sum(probes.values())
+    first = True
     for nm, p in probes.items():
-        share = p / own if own else (1.0 if nm == next(iter(probes)) else 0.0)
-        stats[nm] = {"probes": p, "reads": None if total_r is None else int(round(total_r * share))}
+        share = p / own if own else (1.0 if first else 0.0)
+        first = False
+        stats[nm] = {"probes": p, "reads": None if total_r is None else round(total_r * share)}
 
 
 from .burst import run_plan_burst  # noqa: E402  (burst builds on this module's pieces)

@@ -753,6 +753,18 @@ class HostPort:
         self._snap = snap
         return snap[2]
 
+    def _checked(self, ops: dict, reads) -> tuple[dict, int]:
+        """``ops`` and ``reads`` as Python ints, or ValueError naming what is wrong."""
+        out = {}
+        for op, n in ops.items():
+            self._cost_of(op)
+            if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 0:
+                raise ValueError(f"count of {op!r} must be a whole number >= 0, got {n!r}")
+            out[op] = int(n)
+        if isinstance(reads, bool) or not isinstance(reads, (int, np.integer)) or reads < 0:
+            raise ValueError(f"reads must be a whole number >= 0, got {reads!r}")
+        return out, int(reads)
+
     def settle(self, ops: dict, reads: int) -> bool:
         """Charge the work done on the last :meth:`snapshot`, if it is exactly what the verbs charge.
 
@@ -775,18 +787,16 @@ class HostPort:
         """
         cost = self._cost
         total = 0
-        for op, n in ops.items():
-            if n.__class__ is not int or n < 0:
-                if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 0:
-                    raise ValueError(f"count of {op!r} must be a whole number >= 0, got {n!r}")
-            c = cost.get(op)
-            if c is None:
-                c = self._cost_of(op)
-            total += c * n
-        if reads.__class__ is not int or reads < 0:
-            if isinstance(reads, bool) or not isinstance(reads, (int, np.integer)) or reads < 0:
-                raise ValueError(f"reads must be a whole number >= 0, got {reads!r}")
-            reads = int(reads)
+        try:
+            for op, n in ops.items():
+                if n.__class__ is not int or n < 0:
+                    raise TypeError
+                total += cost[op] * n
+            if reads.__class__ is not int or reads < 0:
+                raise TypeError
+        except (TypeError, KeyError):
+            ops, reads = self._checked(ops, reads)    # raises ValueError, or whole numbers
+            total = sum(cost[op] * n for op, n in ops.items())
         snap = self._snap
         now = self._clock.now_ns
         if snap is None or snap[0] != now:     # no snapshot, or taken before other work
@@ -803,7 +813,7 @@ class HostPort:
         counts = self.counts
         for op, n in ops.items():
             if n:
-                counts[op] = counts.get(op, 0) + (n if n.__class__ is int else int(n))
+                counts[op] = counts.get(op, 0) + n
         self.reads += reads
         if self._c_seen > self.field:
             self.torn_reads += reads
