@@ -129,7 +129,7 @@ def _git(*args: str) -> str | None:
                              timeout=10)
     except (OSError, subprocess.SubprocessError):
         return None
-    return out.stdout.strip() if out.returncode == 0 else None
+    return out.stdout.rstrip("\n") if out.returncode == 0 else None
 
 
 def machine_info() -> dict:

@@ -41,14 +41,16 @@ from .search import FieldResult, _assign, _Ctx
 __all__ = ["run_plan_burst", "compiled", "burst_source"]
 
 
-def _source(plan: Plan, ctx: _Ctx, width: int) -> tuple[str, dict] | None:
+def _source(plan: Plan, ctx: _Ctx, width: int, entry: bool) -> tuple[str, dict] | None:
     """Python source of the plan's burst for fields ``width`` wide, and the names it uses.
 
     One block a matrix, in plan order, with the matrix's numbers written in: it
     is :func:`fir.search.run_plan`'s loop unrolled for this plan (the same
     placement, points, chords, exclusion tests and names; ``tests/test_burst.py``
     holds the two to each other).  Every marker's centre is a local variable
-    ``m<j>``.  None when the plan needs what bursts do not do.
+    ``m<j>``.  With ``entry``, the function also takes run_plan's ``start``,
+    ``first_reference`` and ``known``; without, it runs the whole plan from its
+    anchors.  None when the plan needs what bursts do not do.
     """
     if not (ctx.lim_r > 0 and ctx.lim_c > 0):
         return None
@@ -61,12 +63,16 @@ def _source(plan: Plan, ctx: _Ctx, width: int) -> tuple[str, dict] | None:
             return None
     lim = f"{ctx.lim_r}, {ctx.lim_c}"
     consts: dict = {}
-    out = ["def burst(buf, h, w, settle, start, first_reference, known):",
+    out = [f"def burst(buf, h, w, settle{', start, first_reference, known' if entry else ''}):",
            "    probes = pixels = n_centres = n_excl = 0",
-           "    stats = {}",
-           "    if known:"]
-    out += [f"        {var[nm]} = known.get({nm!r})" for nm in names]
-    out += ["    else:", "        " + " = ".join(var[nm] for nm in names) + " = None", "    try:"]
+           "    stats = {}"]
+    if entry:
+        out += ["    if known:"]
+        out += [f"        {var[nm]} = known.get({nm!r})" for nm in names]
+        out += ["    else:", "        " + " = ".join(var[nm] for nm in names) + " = None"]
+    else:
+        out += ["    " + " = ".join(var[nm] for nm in names) + " = None"]
+    out += ["    try:"]
     for idx, spec in enumerate(plan.matrices):
         m = spec.matrix
         orow, ocol = m.offsets
@@ -77,17 +83,18 @@ def _source(plan: Plan, ctx: _Ctx, width: int) -> tuple[str, dict] | None:
         off_r, off_c = float(spec.offset[0]), float(spec.offset[1])
         zero = "; ".join(f"stats[{nm!r}] = {{'probes': 0, 'reads': 0}}" for nm in spec.markers)
         b = [f"        # matrix {idx}: {', '.join(spec.markers)}",
-             f"        if start <= {idx}:",
-             f"            if start == {idx} and first_reference is not None:",
-             "                rr = floor(first_reference[0] + 0.0 + 0.5)",
-             "                rc = floor(first_reference[1] + 0.0 + 0.5)"]
+             f"        if {f'start <= {idx}' if entry else 'True'}:"]
+        if entry:
+            b += [f"            if start == {idx} and first_reference is not None:",
+                  "                rr = floor(first_reference[0] + 0.0 + 0.5)",
+                  "                rc = floor(first_reference[1] + 0.0 + 0.5)"]
         if spec.anchor == "fixed":
-            b += ["            else:",
+            b += ["            else:" if entry else "            if True:",
                   f"                rr, rc = {math.floor(0.0 + off_r + 0.5)}, "
                   f"{math.floor(0.0 + off_c + 0.5)}"]
         else:
             a = var[spec.anchor]
-            b += [f"            elif {a} is None:    # the anchor is missing: not placed",
+            b += [f"            {'elif' if entry else 'if'} {a} is None:    # the anchor is missing",
                   f"                rr = None; {zero}",
                   "            else:",
                   f"                rr = floor({a}[0] + {off_r!r} + 0.5)",
@@ -169,11 +176,12 @@ def _source(plan: Plan, ctx: _Ctx, width: int) -> tuple[str, dict] | None:
             "    if not settle({'probe': probes, 'pixel': pixels, 'centre': n_centres, "
             "'exclusion_check': n_excl}, probes + pixels):",
             "        return None",
-            "    centres = {" + ", ".join(f"{nm!r}: {var[nm]}" for nm in names) + "}",
-            "    if known:",
-            "        for nm, c in known.items():",
-            "            centres.setdefault(nm, c)",
-            "    return FieldResult(centres, None, stats)"]
+            "    centres = {" + ", ".join(f"{nm!r}: {var[nm]}" for nm in names) + "}"]
+    if entry:
+        out += ["    if known:",
+                "        for nm, c in known.items():",
+                "            centres.setdefault(nm, c)"]
+    out += ["    return FieldResult(centres, None, stats)"]
     consts.update(floor=math.floor, _chords=_chords, _assign=_assign,
                   _OffPicture=_OffPicture, FieldResult=FieldResult)
     return "\n".join(out) + "\n", consts
@@ -219,32 +227,38 @@ def _naming(spec, var: dict, idx: int, aspect: float) -> list[str]:
     return lines
 
 
-def compiled(plan: Plan, ctx: _Ctx, width: int):
-    """The plan's burst for fields ``width`` wide (a function, made once per plan), or None.
+def compiled(plan: Plan, ctx: _Ctx, width: int) -> tuple | None:
+    """The plan's bursts for fields ``width`` wide, made once per plan, or None.
 
-    None when a matrix needs what bursts do not do (boundary checks, an arc,
-    the centre of gravity, a diameter check) or a chord limit is zero.  Kept
-    in ``ctx`` (one per plan).  Its source: :func:`burst_source`.
+    ``(whole, entry)``: ``whole(buf, h, w, settle)`` runs the plan from its
+    anchors, ``entry(buf, h, w, settle, start, first_reference, known)`` takes
+    :func:`fir.search.run_plan`'s other arguments too.  None when a matrix needs
+    what bursts do not do (boundary checks, an arc, the centre of gravity, a
+    diameter check) or a chord limit is zero.  Kept in ``ctx`` (one per plan).
+    Their source: :func:`burst_source`.
     """
     try:
         return ctx.bursts[width]
     except KeyError:
         pass
-    made = _source(plan, ctx, width)
-    fn = None
-    if made is not None:
+    fns = []
+    for entry in (False, True):
+        made = _source(plan, ctx, width, entry)
+        if made is None:
+            break
         src, consts = made
         code = compile(src, f"<burst of plan {plan.name!r}, {width} pixels wide>", "exec")
         exec(code, consts)
-        fn = consts["burst"]
-    ctx.bursts[width] = fn
-    return fn
+        fns.append(consts["burst"])
+    out = tuple(fns) if fns else None
+    ctx.bursts[width] = out
+    return out
 
 
-def burst_source(plan: Plan, width: int) -> str | None:
+def burst_source(plan: Plan, width: int, entry: bool = False) -> str | None:
     """The Python source :func:`compiled` makes for ``plan`` (to read or debug), or None."""
     from .search import _ctx
-    made = _source(plan, _ctx(plan), width)
+    made = _source(plan, _ctx(plan), width, entry)
     return None if made is None else made[0]
 
 
@@ -333,10 +347,12 @@ def run_plan_burst(port, plan: Plan, ctx: _Ctx, verbs, first_reference=None, sta
     picture, or the port refuses to settle; nothing has been charged then.
     """
     h, w = port.shape
-    burst = compiled(plan, ctx, w)
-    if burst is None:
+    bursts = compiled(plan, ctx, w)
+    if bursts is None:
         return None
     buf = verbs[0]()
     if buf is None:
         return None
-    return burst(buf, h, w, verbs[1], start, first_reference, known)
+    if start == 0 and first_reference is None and not known:
+        return bursts[0](buf, h, w, verbs[1])
+    return bursts[1](buf, h, w, verbs[1], start, first_reference, known)
