@@ -39,7 +39,7 @@ from typing import Callable
 import numpy as np
 
 from .errors import BusError
-from .video import (FIELD_COLS, FIELD_ROWS, LINE_NS, MEMORY_LINES, field_start_ns,
+from .video import (FIELD_COLS, FIELD_NS, FIELD_ROWS, LINE_NS, MEMORY_LINES, field_start_ns,
                     row_written_ns)
 
 __all__ = ["Framestore", "MEMORIES", "field_image", "image_bytes"]
@@ -52,6 +52,8 @@ _HISTORY = 3
 _MAX_HISTORY = 16
 """Versions kept per memory at most while nothing has been read yet."""
 
+_ROW0_NS = row_written_ns(0, 0)
+"""When field row 0 of field 0 is in memory; of field k, k * FIELD_NS later."""
 _NEVER = 1 << 62
 """A time after every run."""
 
@@ -214,12 +216,15 @@ class Framestore:
         :meth:`read_rows`).  This is the fast path of the host's reads; the
         arrays are read-only by convention.
         """
-        self.ensure(t_hi_ns, t_lo_ns)
+        if self._source is not None:
+            self.ensure(t_hi_ns, t_lo_ns)
+        elif t_lo_ns > self._floor:          # ensure() without a source: only the promise
+            self._floor = t_lo_ns
         if t_lo_ns < self._horizon[memory]:
             self._check_time(memory, t_lo_ns)
         # the first field not written yet that would land in these lines
         j = self._next + ((parity - self._next) & 1)
-        until = row_written_ns(j, 0) if j % MEMORIES == memory else _NEVER
+        until = j * FIELD_NS + _ROW0_NS if j % MEMORIES == memory else _NEVER
         for v in reversed(self._mem[memory]):
             if v.parity != parity:
                 continue

@@ -74,6 +74,17 @@ _POINTS_MAX = 256
 """Point sets kept at most (the cache is emptied when full, bounding its memory)."""
 
 
+class Counts(Counter):
+    """The operations a port charged, by name: a :class:`collections.Counter`.
+
+    Made without Counter's own ``__init__`` (written in Python), since a port is
+    made for every field.
+    """
+
+    __slots__ = ()
+    __init__ = dict.__init__
+
+
 def _points_entry(points) -> tuple:
     """``(points, rows, cols, flat, rmin, rmax, cmin, cmax, n)`` of a point set (cached)."""
     rows = np.asarray(points.rows)
@@ -243,8 +254,8 @@ class HostPort:
 
     Attributes
     ----------
-    counts : collections.Counter
-        Operations charged, by name.
+    counts : Counts
+        Operations charged, by name (a :class:`collections.Counter`).
     reads : int
         Pixels read, of every kind.
     torn_reads : int
@@ -272,7 +283,7 @@ class HostPort:
         self.field = field
         self.deadline_ns = deadline_ns
         self.overrun = overrun
-        self.counts: Counter[str] = Counter()
+        self.counts: Counts = Counts()
         self.reads = 0
         self.torn_reads = 0
         self.deadline_hit = False
