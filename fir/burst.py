@@ -280,7 +280,16 @@ def _chords(buf: bytes, h: int, w: int, r: int, c: int, lim_r: int, lim_c: int
     vertical chord one strided slice, first of only the nearer half of its
     limit each way (most markers end well within it).
     """
-    left, right = _across(buf, r * w + c, c, lim_c, w)
+    # a horizontal chord's two runs are written out here and again for the third chord
+    # (a call to a helper for each costs 1 % of the whole analysis, measured)
+    b = r * w + c
+    if lim_c <= c < w - lim_c:
+        j = buf.rfind(0, b - lim_c, b)
+        k = buf.find(0, b + 1, b + 1 + lim_c)
+        left = lim_c if j < 0 else b - 1 - j
+        right = lim_c if k < 0 else k - b - 1
+    else:
+        left, right = _runs(buf, b, 1, lim_c, c, w)
     mc = c + ((right - left) >> 1)
     b = r * w + mc
     half = (lim_r + 1) >> 1
@@ -295,20 +304,18 @@ def _chords(buf: bytes, h: int, w: int, r: int, c: int, lim_r: int, lim_c: int
     else:
         up, down = _runs(buf, b, w, lim_r, r, h)
     mr = r + ((down - up) >> 1)
-    left2, right2 = _across(buf, mr * w + mc, mc, lim_c, w)
+    b = mr * w + mc
+    if lim_c <= mc < w - lim_c:
+        j = buf.rfind(0, b - lim_c, b)
+        k = buf.find(0, b + 1, b + 1 + lim_c)
+        left2 = lim_c if j < 0 else b - 1 - j
+        right2 = lim_c if k < 0 else k - b - 1
+    else:
+        left2, right2 = _runs(buf, b, 1, lim_c, mc, w)
     px = ((left + 1 if left < lim_c else lim_c) + (right + 1 if right < lim_c else lim_c)
           + (up + 1 if up < lim_r else lim_r) + (down + 1 if down < lim_r else lim_r)
           + (left2 + 1 if left2 < lim_c else lim_c) + (right2 + 1 if right2 < lim_c else lim_c))
     return r + (down - up) / 2, mc + (right2 - left2) / 2, px
-
-
-def _across(buf: bytes, b: int, c: int, lim: int, w: int) -> tuple[int, int]:
-    """White pixels left and right of flat index ``b`` (column ``c``), each at most ``lim``."""
-    if lim <= c < w - lim:
-        j = buf.rfind(0, b - lim, b)
-        k = buf.find(0, b + 1, b + 1 + lim)
-        return lim if j < 0 else b - 1 - j, lim if k < 0 else k - b - 1
-    return _runs(buf, b, 1, lim, c, w)
 
 
 def _runs(buf: bytes, b: int, step: int, lim: int, at: int, size: int) -> tuple[int, int]:

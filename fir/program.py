@@ -96,7 +96,8 @@ class FirProgram:
             centres[nm] = None if c is None else [float(c[0]), float(c[1])]
         out = {"strategy": self.strategy, "centres": centres, "failed": res.failed,
                "markers": res.markers}
-        out.update(extra)
+        if extra:
+            out.update(extra)
         return out
 
 

@@ -52,6 +52,7 @@ _HISTORY = 3
 _MAX_HISTORY = 16
 """Versions kept per memory at most while nothing has been read yet."""
 
+_UINT8 = np.dtype(np.uint8)
 _ROW0_NS = row_written_ns(0, 0)
 """When field row 0 of field 0 is in memory; of field k, k * FIELD_NS later."""
 _NEVER = 1 << 62
@@ -83,7 +84,7 @@ def image_bytes(field: np.ndarray) -> bytes | bytearray | None:
     if isinstance(base, memoryview):        # np.frombuffer of a bytearray holds a view of it
         base = base.obj
     if (isinstance(base, (bytes, bytearray)) and len(base) == field.nbytes
-            and field.dtype == np.uint8 and field.flags.c_contiguous):
+            and (field.dtype is _UINT8 or field.dtype == _UINT8) and field.flags.c_contiguous):
         return base
     return None
 

@@ -235,6 +235,10 @@ class Host:
             If given, the port appends ``(start_ns, step_ns, count, op, field)``
             for every charge (for timelines).
         """
+        if (memory.__class__ is int and parity.__class__ is int and field.__class__ is int
+                and deadline_ns.__class__ is int and 0 <= memory <= 1 and 0 <= parity <= 1
+                and overrun in OVERRUN_MODES):       # the usual call: plain ints, all valid
+            return HostPort(self, memory, parity, field, deadline_ns, overrun, events)
         if memory not in (0, 1) or isinstance(memory, bool):
             raise ValueError(f"memory must be 0 or 1, got {memory!r}")
         if parity not in (0, 1) or isinstance(parity, bool):
