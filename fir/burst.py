@@ -22,7 +22,7 @@ source with one block a matrix and the matrix's numbers written in, compiled
 once per plan and field width (:func:`compiled`; read it with
 :func:`burst_source`), as :mod:`dataclasses` writes the ``__init__`` of a
 class.  That saves the loop's unpacking and branching on every matrix of
-every field, about a twentieth of the analysis's time (docs/performance.md).
+every field, about a tenth of the analysis's time (docs/performance.md).
 
 What a burst does not do falls back on the verbs: plans with boundary
 checks, arcs, centres of gravity or a diameter check, and a field where a
