@@ -10,7 +10,7 @@ import pytest
 from hypothesis import example, given, settings, strategies as st
 
 import fir.search
-from fir.burst import compiled
+from fir.burst import burst_source, compiled
 from fir.plan import parse_plan
 from fir.port import ArrayPort, ForwardingPort, PlainPort, burst_verbs
 from fir.render import RecordingPort
@@ -62,6 +62,17 @@ EDGE = parse_plan({
     ]}, "edge.toml")
 
 COSTS = st.sampled_from([CostTable(), PIXEL_COSTS, SLOW_PIXELS])
+
+
+def test_burst_source_is_one_block_a_matrix():
+    """burst_source: the unrolled plan, a block a matrix in plan order; None for MIXED."""
+    src = burst_source(GAIT6, FIELD_COLS)
+    blocks = [line.strip() for line in src.splitlines() if line.strip().startswith("# matrix")]
+    assert blocks == ["# matrix 0: trochanter", "# matrix 1: thigh", "# matrix 2: shank",
+                      "# matrix 3: malleolus", "# matrix 4: heel, metatarsal"]
+    assert "first_reference" not in src and "first_reference" in burst_source(GAIT6, FIELD_COLS,
+                                                                              entry=True)
+    assert burst_source(MIXED, FIELD_COLS) is None
 
 
 def test_the_plans_are_what_the_tests_need():
