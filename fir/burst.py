@@ -61,7 +61,13 @@ def _source(plan: Plan, ctx: _Ctx, width: int, entry: bool) -> tuple[str, dict] 
                 or spec.diameter_check or any(x not in var for x in spec.exclude)
                 or (spec.anchor != "fixed" and spec.anchor not in var)):
             return None
-    lim = f"{ctx.lim_r}, {ctx.lim_c}"
+    # everything from the plan enters the source as a literal: names by repr() (a name may
+    # hold any character), numbers as Python ints or finite floats
+    if not all(math.isfinite(x) for spec in plan.matrices
+               for x in (*spec.offset, spec.exclusion_radius * ctx.d_r,
+                         spec.exclusion_radius * ctx.d_c)) or not math.isfinite(ctx.aspect):
+        return None
+    lim = f"{int(ctx.lim_r)}, {int(ctx.lim_c)}"
     consts: dict = {}
     out = [f"def burst(buf, h, w, settle{', start, first_reference, known' if entry else ''}):",
            "    probes = pixels = n_centres = n_excl = 0",
@@ -82,7 +88,7 @@ def _source(plan: Plan, ctx: _Ctx, width: int, entry: bool) -> tuple[str, dict] 
         consts[f"R{idx}"], consts[f"C{idx}"] = orow, ocol
         off_r, off_c = float(spec.offset[0]), float(spec.offset[1])
         zero = "; ".join(f"stats[{nm!r}] = {{'probes': 0, 'reads': 0}}" for nm in spec.markers)
-        b = [f"        # matrix {idx}: {', '.join(spec.markers)}",
+        b = [f"        # matrix {idx}: {', '.join(map(repr, spec.markers))}",
              f"        if {f'start <= {idx}' if entry else 'True'}:"]
         if entry:
             b += [f"            if start == {idx} and first_reference is not None:",

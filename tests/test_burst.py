@@ -13,6 +13,7 @@ import fir.search
 from fir.burst import burst_source, compiled
 from fir.plan import parse_plan
 from fir.port import ArrayPort, ForwardingPort, PlainPort, burst_verbs
+from fir.program import FirProgram
 from fir.render import RecordingPort
 from fir.search import _assign, _ctx, run_plan
 from test_fast_path import (D_R, GAIT6, MIXED, PIXEL_COSTS, SCENARIOS, SLOW_PIXELS, _program,
@@ -68,11 +69,30 @@ def test_burst_source_is_one_block_a_matrix():
     """burst_source: the unrolled plan, a block a matrix in plan order; None for MIXED."""
     src = burst_source(GAIT6, FIELD_COLS)
     blocks = [line.strip() for line in src.splitlines() if line.strip().startswith("# matrix")]
-    assert blocks == ["# matrix 0: trochanter", "# matrix 1: thigh", "# matrix 2: shank",
-                      "# matrix 3: malleolus", "# matrix 4: heel, metatarsal"]
+    assert blocks == ["# matrix 0: 'trochanter'", "# matrix 1: 'thigh'", "# matrix 2: 'shank'",
+                      "# matrix 3: 'malleolus'", "# matrix 4: 'heel', 'metatarsal'"]
     assert "first_reference" not in src and "first_reference" in burst_source(GAIT6, FIELD_COLS,
                                                                               entry=True)
     assert burst_source(MIXED, FIELD_COLS) is None
+
+
+def test_marker_names_cannot_write_code_into_a_burst():
+    """A marker name with a newline, quotes and code stays a string literal in the source."""
+    evil = 'a\nraise SystemExit("name became code")  # \'"'
+    plan = parse_plan({"name": "evil", "marker_diameter": D_R, "matrix": [
+        {"marker": evil, "shape": "rectangle", "height": 20, "width": 60, "anchor": "fixed",
+         "offset": [60, 100]},
+        {"marker": "b\n1/0", "shape": "rectangle", "height": 20, "width": 60, "anchor": evil,
+         "offset": [40, 0]}]}, "evil.toml")
+    src = burst_source(plan, FIELD_COLS)
+    assert not any(line.lstrip().startswith(("raise", "1/0")) for line in src.splitlines())
+    img = np.zeros((FIELD_ROWS, FIELD_COLS), np.uint8)
+    img[55:66, 95:108] = 255
+    img[95:106, 95:108] = 255
+    burst, plain = ArrayPort(img), PlainPort(ArrayPort(img))
+    got, ref = FirProgram(plan)(burst, None), FirProgram(plan)(plain, None)
+    assert got == ref and got["centres"][evil] is not None and got["centres"]["b\n1/0"]
+    assert burst.counts == plain.counts
 
 
 def test_the_plans_are_what_the_tests_need():
