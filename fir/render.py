@@ -381,7 +381,7 @@ def draw_field(ax, field_image, parity: int, probes=None, centres: Mapping | Non
                truth: Mapping | None = None, title: str | None = None, *,
                wrong_rows: float | None = None, diameter_rows: float | None = None,
                legend: bool = True, chords=None, scale: float = 1.0,
-               names: bool = True) -> dict[str, Any]:
+               names: bool = True, axes: bool = True) -> dict[str, Any]:
     """Draw one stored field with its probes and centres on ``ax``, like the paper's Fig. 4.
 
     Parameters
@@ -422,6 +422,10 @@ def draw_field(ax, field_image, parity: int, probes=None, centres: Mapping | Non
         Write every marker's name beside it (at its centre found, or at its
         true centre if it has none or is missed or wrong) and, beside the
         field, a table of the centres found (field line, pixel).
+    axes : bool
+        Set the ticks' size and the axes' labels (field lines, pixels).  False when
+        they are already set on ``ax`` by an earlier call with the same ``scale``, as
+        for the frames of a render drawn over one background.
 
     Returns
     -------
@@ -469,9 +473,10 @@ def draw_field(ax, field_image, parity: int, probes=None, centres: Mapping | Non
     ax.set_ylim(rows_n - 0.5, -0.5)
     ax.set_aspect(FIELD_ASPECT)             # a field line is 1.125 pixels tall on a 4:3 picture
     fs = 7 * scale
-    ax.tick_params(labelsize=fs * 0.85, length=2 * scale)
-    ax.set_xlabel("pixel", fontsize=fs)
-    ax.set_ylabel("field line (frame line = 2 x field line + parity)", fontsize=fs)
+    if axes:
+        ax.tick_params(labelsize=fs * 0.85, length=2 * scale)
+        ax.set_xlabel("pixel", fontsize=fs)
+        ax.set_ylabel("field line (frame line = 2 x field line + parity)", fontsize=fs)
     n_probes = 0
     for j, (name, pts) in enumerate(groups):
         n_probes += len(pts)
@@ -481,7 +486,7 @@ def draw_field(ax, field_image, parity: int, probes=None, centres: Mapping | Non
     if len(segs):
         xs = np.column_stack([segs[:, 1], segs[:, 3], np.full(len(segs), np.nan)]).ravel()
         ys = np.column_stack([segs[:, 0], segs[:, 2], np.full(len(segs), np.nan)]).ravel()
-        ax.plot(xs, ys, "-", color=CHORD_COLOUR, lw=1.5 * scale, solid_capstyle="projecting",
+        ax.plot(xs, ys, "-", color=CHORD_COLOUR, lw=2.4 * scale, solid_capstyle="projecting",
                 zorder=3, label=f"chords ({len(segs)})")
     # true centres, faintly
     for nm, pos in true.items():
@@ -520,22 +525,46 @@ def draw_field(ax, field_image, parity: int, probes=None, centres: Mapping | Non
     if title is not None:
         ax.set_title(title, fontsize=fs, loc="left", **_PLAIN)
     if legend and (groups or xs or len(segs) or any(v is not None for v in true.values())):
+        key = [(f"{name} ({len(pts)})", dict(marker="o", ms=3.3 * scale, mew=0,
+                                             color=PROBE_COLOURS[j % len(PROBE_COLOURS)]))
+               for j, (name, pts) in enumerate(groups)]
+        if len(segs):
+            key.append((f"chords ({len(segs)})", dict(ls="-", color=CHORD_COLOUR,
+                                                      lw=1.5 * scale)))
+        if xs:
+            key.append(("centre found", dict(marker="+", ms=7 * scale, mew=1.3 * scale,
+                                             color=_CENTRE_COLOUR)))
         if true:
-            ax.plot([], [], "o", ms=3.0 * scale, mfc="none", mec=_TRUTH_COLOUR,
-                    mew=0.7 * scale, alpha=0.55, label="true centre")
+            key.append(("true centre", dict(marker="o", ms=4.5 * scale, mfc="none",
+                                            mec=_TRUTH_COLOUR, mew=0.7 * scale, alpha=0.55)))
         for who, colour, what in ((missed, _MISS_COLOUR, "missed"),
                                   (wrong, _WRONG_COLOUR, "wrong find")):
             if who:
-                ax.plot([], [], "o", ms=5.0 * scale, mfc="none", mec=colour, mew=1.0 * scale,
-                        label=what)
-        leg = ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=fs * 0.9,
-                        frameon=False, borderaxespad=0.0, handletextpad=0.3,
-                        markerscale=1.5)
-        for t in leg.get_texts():
-            t.set_parse_math(False)
-            t.set_usetex(False)
-        leg.set_zorder(10)
+                key.append((what, dict(marker="o", ms=7.5 * scale, mfc="none", mec=colour,
+                                       mew=1.0 * scale)))
+        _draw_key(ax, key, fs * 0.9)
     return {"missed": missed, "wrong": wrong, "probes": n_probes}
+
+
+def _draw_key(ax, key: list[tuple[str, dict]], fs: float) -> None:
+    """The legend beside the field, top left of the space right of the axes: one line an entry,
+    its symbol drawn as on the field and its label as plain text.  (Plain artists rather than
+    matplotlib's Legend, whose layout costs a frame of ``fir-rig render`` more than the rest of
+    its drawing.)"""
+    from matplotlib.lines import Line2D
+
+    ax.apply_aspect()
+    height_pt = ax.get_window_extent().height * 72.0 / ax.figure.dpi
+    step = 1.7 * fs / height_pt                      # one line, in axes fractions
+    width_pt = ax.get_window_extent().width * 72.0 / ax.figure.dpi
+    em = fs / width_pt                               # one em across, in axes fractions
+    for i, (label, style) in enumerate(key):
+        y = 1.0 - (i + 0.5) * step
+        x = [1.01 + 0.5 * em, 1.01 + 1.5 * em] if style.get("ls") == "-" else [1.01 + em]
+        ax.add_line(Line2D(x, [y] * len(x), transform=ax.transAxes, clip_on=False, zorder=10,
+                           gid="key", **style))
+        ax.text(1.01 + 2.3 * em, y, label, transform=ax.transAxes, ha="left", va="center",
+                fontsize=fs, color="black", zorder=10, gid="key", **_PLAIN)
 
 
 def _name_markers(ax, found: dict, true: dict, bad_colour: dict, fs: float, d_rows: float) -> None:

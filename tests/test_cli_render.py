@@ -140,15 +140,18 @@ def test_draw_field_names_every_marker_and_its_centre():
     labels = {t.get_text(): t.xy for t in ax.texts if hasattr(t, "xy")}
     assert set(labels) == {"hip", "knee", "toe"}
     assert labels["hip"][1] == 20.3 and labels["knee"][1] == 90.0   # a missed one at its truth
-    table = [t.get_text() for t in ax.texts if not hasattr(t, "xy")]
+    table = [t.get_text() for t in ax.texts if not hasattr(t, "xy") and t.get_gid() != "key"]
     assert len(table) == 1
+    assert [t.get_text() for t in ax.texts if t.get_gid() == "key"] == \
+        ["centre found", "true centre", "missed"]
     rows = table[0].splitlines()
     assert rows[1].split() == ["hip", "20.3", "100.0"]
     assert rows[2].split() == ["knee", "missed"] and rows[3].split() == ["toe", "200.0", "300.5"]
     ax = Figure().add_subplot()                   # a centre on another marker is starred
     draw_field(ax, np.zeros((256, 384), np.uint8), 0, centres={"hip": (90.0, 110.0)},
                truth={"hip": (20.0, 100.0)}, wrong_rows=5.0)
-    table = [t.get_text() for t in ax.texts if not hasattr(t, "xy")][0].splitlines()
+    table = [t.get_text() for t in ax.texts
+             if not hasattr(t, "xy") and t.get_gid() != "key"][0].splitlines()
     assert table[1].split() == ["hip", "90.0", "110.0", "*"] and table[-1] == "* wrong find"
 
 
@@ -163,7 +166,7 @@ def test_user_text_is_drawn_plain():
     draw_field(ax, np.zeros((256, 384), np.uint8), 0, probes={name: [[5, 6]]},
                centres={name: (50.0, 60.0)}, truth={name: (50.0, 60.0)}, title=name)
     fig.canvas.draw()                       # matplotlib's formula parser would raise here
-    texts = [t.get_text() for t in ax.texts] + [t.get_text() for t in ax.get_legend().get_texts()]
+    texts = [t.get_text() for t in ax.texts]
     assert name in texts and f"{name} (1)" in texts and ax.get_title(loc="left") == name
 
 

@@ -27,6 +27,7 @@ Keemink, Hoek van Dijke and Snijders (1991), section 2 and Fig. 4.
 from __future__ import annotations
 
 import argparse
+import math
 import os
 import re
 import sys
@@ -36,21 +37,27 @@ from typing import Any, Iterator
 from vme_sim.camera import Camera
 from vme_sim.files import atomic_dir, atomic_path, check_writable
 from vme_sim.rig import FieldRecord, Rig
+from vme_sim.scene.gait import GaitScene
 from vme_sim.video import FIELD_COLS, FIELD_NS, FIELD_ROWS, FIELDS_PER_S
 
 from ..render import RecordingPort, draw_field, probe_groups
-from .common import UsageError, add_cost_option, cost_table, progress, range_text, ranged
+from .common import (FLAG_RANGES, UsageError, add_cost_option, cost_table, progress, range_text,
+                     ranged)
 from .fir_options import add_plan_arguments, build_fir_program, load_trace_scene
 from .run import EXPOSURE_HELP, parse_exposure
 
 __all__ = ["register", "command", "parse_fields", "MAX_GIF_FRAMES", "DEFAULT_SECONDS",
-           "RenderedField", "rendered_fields", "render_rig", "field_title"]
+           "BARE_PAGE_PLAN", "RenderedField", "rendered_fields", "render_scene", "scene_name",
+           "render_rig", "field_title"]
 
 MAX_GIF_FRAMES: int = 1500
 """Most fields one GIF may hold (30 s of video); longer renders go to a folder of PNGs."""
 
 DEFAULT_SECONDS: float = 2.0
 """Fields drawn when ``--fields`` is not given: the first 2 s (100 fields), or fewer."""
+
+BARE_PAGE_PLAN: str = "gait6"
+"""The plan of ``render --html`` without ``--trace`` and ``--plan``: the synthetic scene's own."""
 
 _FIG_IN = (5.75, 3.85)      # figure (w, h) in inches at dpi 100 * scale
 _AX_RECT = (0.095, 0.115, 0.668, 0.748)   # axes: 384 x 288 display px at scale 1
@@ -70,12 +77,15 @@ def register(subparsers: Any) -> None:
                     "files (one a field), an animated GIF (--out ending in .gif), or with "
                     "--html one self-contained page that steps through each field's probes "
                     "against the 20 ms clock.")
-    p.add_argument("--trace", required=True, metavar="FILE",
-                   help="trace file (.npz) made by 'fir-rig gait' or 'fir-rig import'")
+    p.add_argument("--trace", default=None, metavar="FILE",
+                   help="trace file (.npz) made by 'fir-rig gait' or 'fir-rig import'; without "
+                        "it, the synthetic gait scene that 'fir-rig run --plan' films (seed "
+                        "--seed), and for --html the plan gait6 unless --plan is given")
     add_plan_arguments(p)
     p.add_argument("--fields", default=None, metavar="A:B",
                    help="fields A to B-1 (numbered from 0; 'A:' to the end of the trace, ':B' "
-                        "from 0, 'A' one field); default the first 2 s (0:100)")
+                        "from 0, 'A' one field); default the first 2 s (0:100), of the trace or "
+                        "of the synthetic scene")
     add_cost_option(p)
     p.add_argument("--exposure", default="interline", metavar="KIND", help=EXPOSURE_HELP)
     p.add_argument("--seed", type=ranged("--seed"), default=0, metavar="N",
@@ -100,12 +110,14 @@ def register(subparsers: Any) -> None:
 
 # -- options ----------------------------------------------------------------------------
 
-def parse_fields(text: str | None, n_fields: int) -> tuple[int, int]:
+def parse_fields(text: str | None, n_fields: int | None) -> tuple[int, int]:
     """Fields ``(start, stop)`` of ``--fields`` for a trace of ``n_fields`` fields.
 
     ``"A:B"`` is A to B-1, ``"A:"`` to the end, ``":B"`` from 0, ``"A"`` one
     field; ``None`` gives the first :data:`DEFAULT_SECONDS` (or the whole
-    trace if shorter).
+    trace if shorter).  ``n_fields`` None is a scene without an end (the
+    synthetic gait scene): ``"A:"`` is refused and B may reach the longest
+    run, ``--seconds``' upper end.
 
     Raises
     ------
@@ -113,10 +125,15 @@ def parse_fields(text: str | None, n_fields: int) -> tuple[int, int]:
         For text that is not of that form, an empty range, or a range that
         goes beyond the trace.
     """
+    endless = n_fields is None
+    if endless:
+        n_fields = round(FLAG_RANGES["--seconds"].hi * FIELDS_PER_S)
     if text is None:
         return 0, min(n_fields, round(DEFAULT_SECONDS * FIELDS_PER_S))
     t = text.strip()
     a_text, sep, b_text = t.partition(":")
+    if endless and sep and not b_text.strip():
+        raise UsageError(f"--fields {text!r}: the synthetic scene has no end; give A:B")
     try:
         a = int(a_text) if a_text.strip() else 0
         if sep:
@@ -132,6 +149,9 @@ def parse_fields(text: str | None, n_fields: int) -> tuple[int, int]:
         raise UsageError(f"--fields {text!r}: no fields (A:B draws fields A to B-1; B must be "
                          f"greater than A)")
     if b > n_fields:
+        if endless:
+            raise UsageError(f"--fields {text!r}: at most {n_fields} fields "
+                             f"({range_text('--seconds')} of video)")
         raise UsageError(f"--fields {text!r}: the trace has {n_fields} fields (0 to "
                          f"{n_fields - 1})")
     return a, b
@@ -211,10 +231,24 @@ def rendered_fields(rig: Rig, program: Any, start: int, stop: int,
             yield RenderedField(rec, rig.render(rec.field), rp)
 
 
+def render_scene(args: argparse.Namespace) -> Any:
+    """What is drawn: the trace of ``--trace``, or the synthetic gait scene of ``--seed``."""
+    if args.trace is not None:
+        return load_trace_scene(args.trace)
+    return GaitScene(seed=args.seed)
+
+
+def scene_name(args: argparse.Namespace) -> str:
+    """The scene in words, for titles: the trace's file name or the synthetic scene's seed."""
+    if args.trace is not None:
+        return Path(args.trace).name
+    return f"the synthetic gait scene (seed {args.seed})"
+
+
 def render_rig(args: argparse.Namespace, scene: Any, costs: Any, exposure: Any) -> Rig:
     """The rig that plays the trace: its camera with the trace's noise, the cost table, the seed."""
     try:
-        camera = Camera(exposure=exposure, noise=scene.noise_sigma)
+        camera = Camera(exposure=exposure, noise=float(getattr(scene, "noise_sigma", 0.0)))
     except (ValueError, TypeError) as exc:
         raise UsageError(f"--trace: {args.trace}: {exc}") from None
     return Rig(scene, camera=camera, costs=costs, seed=args.seed)
@@ -266,7 +300,8 @@ def _draw(ax, f: RenderedField, program, budget: int, chords: bool) -> None:
     draw_field(ax, f.image, rec.parity, probes=probes, centres=centres, truth=rec.truth,
                wrong_rows=None if plan is None else plan.marker_diameter / 2,
                diameter_rows=None if plan is None else plan.marker_diameter,
-               chords=segs, title=field_title(rec, budget, None if plan is None else plan.name))
+               chords=segs, title=field_title(rec, budget, None if plan is None else plan.name),
+               axes=False)
 
 
 class _Canvas:
@@ -284,16 +319,50 @@ class _Canvas:
 
     def __init__(self, scale: float, shape: tuple[int, int]) -> None:
         import numpy as np
-        from matplotlib.backends.backend_agg import FigureCanvasAgg
         from matplotlib.figure import Figure
+
+        from ..glyphs import GlyphCanvas
 
         self.fig = Figure(figsize=_FIG_IN, dpi=100 * scale)
         self.ax = self.fig.add_axes(_AX_RECT)
-        self.canvas = FigureCanvasAgg(self.fig)
+        self.canvas = GlyphCanvas(self.fig)
         draw_field(self.ax, np.zeros(shape, np.uint8), 0, legend=False, names=False)
         _clear(self.ax)
         self.canvas.draw()
         self._background = self.canvas.copy_from_bbox(self.fig.bbox)
+        self._grid = None
+
+    def _paint(self, im) -> bool:
+        """Put a field drawn grey (uint8, 0 black to 255 white, nearest pixel) straight into
+        the canvas's pixels, as matplotlib's resampling would, in a fraction of its time;
+        False for any other image (matplotlib draws it)."""
+        import numpy as np
+
+        a = im.get_array()
+        norm = im.norm
+        if (a is None or a.dtype != np.uint8 or a.ndim != 2 or im.get_cmap().name != "gray"
+                or norm.vmin != 0 or norm.vmax != 255 or np.ma.is_masked(a)
+                or tuple(im.get_extent()) != (-0.5, a.shape[1] - 0.5, a.shape[0] - 0.5, -0.5)
+                or tuple(self.ax.get_xlim()) != (-0.5, a.shape[1] - 0.5)
+                or tuple(self.ax.get_ylim()) != (a.shape[0] - 0.5, -0.5)):
+            return False
+        key = a.shape
+        if self._grid is None or self._grid[0] != key:
+            w, h = self.canvas.get_width_height(physical=True)
+            x0, y0, x1, y1 = self.ax.bbox.extents        # display pixels, y up
+            js = np.arange(math.ceil(x0), math.floor(x1))
+            cols = np.floor((js + 0.5 - x0) / (x1 - x0) * a.shape[1]).astype(np.intp)
+            top = h - y1                                  # rows of the buffer, top down
+            ks = np.arange(math.ceil(top), math.floor(h - y0))
+            rows = np.floor((ks + 0.5 - top) / (y1 - y0) * a.shape[0]).astype(np.intp)
+            self._grid = (key, slice(ks[0], ks[-1] + 1), slice(js[0], js[-1] + 1),
+                          np.clip(rows, 0, a.shape[0] - 1), np.clip(cols, 0, a.shape[1] - 1))
+        _, ks, js, rows, cols = self._grid
+        buf = np.asarray(self.canvas.buffer_rgba())
+        grey = np.asarray(a).take(rows, axis=0).take(cols, axis=1)
+        buf[ks, js, :3] = grey[..., None]
+        buf[ks, js, 3] = 255
+        return True
 
     def image(self):
         """The figure as it is drawn now, over the background: an RGB ``PIL.Image``."""
@@ -301,7 +370,10 @@ class _Canvas:
 
         ax = self.ax
         self.canvas.restore_region(self._background)
-        for a in (*ax.images, *ax.patches, *ax.lines, *ax.texts, *ax.collections):
+        for a in ax.images:
+            if not self._paint(a):
+                ax.draw_artist(a)
+        for a in (*ax.patches, *ax.lines, *ax.texts, *ax.collections):
             ax.draw_artist(a)
         for a in (ax.title, ax._left_title, ax._right_title, ax.legend_):
             if a is not None and (a is ax.legend_ or a.get_text()):
@@ -327,14 +399,21 @@ def _palette(im):
 
 def command(args: argparse.Namespace) -> int:
     """``fir-rig render``."""
-    scene = load_trace_scene(args.trace)
+    if args.trace is None and args.html is not None and args.plan is None:
+        args.plan = BARE_PAGE_PLAN
+    scene = render_scene(args)
     program = build_fir_program(args)
+    if program is not None:
+        missing = [m for m in program.plan.markers if m not in scene.marker_names]
+        if missing:
+            raise UsageError(f"--plan {args.plan}: the scene has no marker {', '.join(missing)} "
+                             f"(it has {', '.join(scene.marker_names)})")
     costs = cost_table(args)
     try:
         exposure = parse_exposure(args.exposure)
     except ValueError as exc:
         raise UsageError(str(exc)) from None
-    start, stop = parse_fields(args.fields, scene.trace.n_fields)
+    start, stop = parse_fields(args.fields, None if args.trace is None else scene.trace.n_fields)
     n = stop - start
     if args.html is not None:
         from .render_html import write_page     # the page's own room
