@@ -183,3 +183,57 @@ def test_page_in_a_browser(browser, page, records, tmp_path):
     assert pg.evaluate("document.getElementById('step-slider').value") == held
     assert errors == []
     pg.close()
+
+
+@pytest.fixture(scope="module")
+def bare_page(tmp_path_factory):
+    """``fir-rig render --html r.html`` exactly as typed, in an empty folder: no trace, no plan."""
+    folder = tmp_path_factory.mktemp("bare")
+    here = os.getcwd()
+    os.chdir(folder)
+    try:
+        assert main(["render", "--html", "r.html"]) == 0
+    finally:
+        os.chdir(here)
+    assert sorted(p.name for p in folder.iterdir()) == ["r.html"]
+    return folder / "r.html"
+
+
+def test_bare_page_is_gait6_on_the_synthetic_scene(bare_page):
+    """Without --trace the page holds the first 2 s of the synthetic gait scene under gait6."""
+    from fir.cli.render import DEFAULT_SECONDS
+    from vme_sim.scene.gait import GaitScene
+    d = _data(bare_page)
+    n = round(DEFAULT_SECONDS * 50)
+    assert [f["field"] for f in d["fields"]] == list(range(n))
+    assert d["markers"] == list(FirProgram("gait6").plan.markers)
+    recs = list(Rig(GaitScene(seed=0)).run(FirProgram("gait6"), 3))
+    for f, rec in zip(d["fields"], recs):
+        assert f["probes"] == rec.probes and f["used_ns"] == rec.time_used_ns
+    assert "synthetic gait scene (seed 0)" in bare_page.read_text()
+
+
+def test_bare_page_in_a_browser(browser, bare_page, tmp_path):
+    """The bare page opens, names the markers and, stepped to field 0's end, draws its centres."""
+    from vme_sim.scene.gait import GaitScene
+    rec = next(iter(Rig(GaitScene(seed=0)).run(FirProgram("gait6"), 1)))
+    pg = browser.new_page(viewport={"width": 1280, "height": 800})
+    errors = []
+    pg.on("pageerror", lambda e: errors.append(str(e)))
+    pg.goto(bare_page.as_uri())
+    pg.wait_for_selector("body[data-ready='1']", timeout=15_000)
+    assert pg.inner_text("#probe-counter") == f"probe 0 of {rec.probes}"
+    assert _red_pixels(pg) == 0
+    pg.fill("#step-slider", "100000")
+    assert pg.inner_text("#probe-counter") == f"probe {rec.probes} of {rec.probes}"
+    assert pg.inner_text("#clock-text") == f"{rec.time_used_ns / 1e6:.2f} of 20 ms"
+    found = [m for m, c in rec.result["centres"].items() if c]
+    assert len(found) == 6
+    for name in found:
+        assert f"{name}: found" in pg.inner_text("#marker-list")
+    assert _red_pixels(pg) > 20 * len(found)
+    shots = Path(os.environ.get("FIR_SCREENSHOTS") or tmp_path)
+    pg.screenshot(path=str(shots / "bare_field0_end.png"))
+    assert (shots / "bare_field0_end.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert errors == []
+    pg.close()

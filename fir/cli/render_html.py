@@ -39,7 +39,7 @@ def write_page(args: argparse.Namespace, scene: Any, program: Any, costs: Any, e
         check_writable(args.html)
     except ValueError as exc:
         raise UsageError(f"--html: {exc}") from None
-    from .render import render_rig, rendered_fields
+    from .render import render_rig, rendered_fields, scene_name
     rig = render_rig(args, scene, costs, exposure)
     plan = program.plan
     fields = []
@@ -47,11 +47,12 @@ def write_page(args: argparse.Namespace, scene: Any, program: Any, costs: Any, e
                           start=1):
         fields.append(page_field(f.record, f.image, f.recording, plan))
         progress(i, n)
-    text = build_page(fields, title=f"FIR: plan {plan.name} on {Path(args.trace).name}",
+    text = build_page(fields, title=f"FIR: plan {plan.name} on {scene_name(args)}",
                       plan=plan, strategy=program.strategy, markers=plan.markers,
                       budget_ns=FIELD_NS, budget_probes=costs.budget_probes(),
                       costs_ms=costs.as_ms(), shape=rig.render(start).shape,
-                      source=f"fields {start} to {stop - 1} of {args.trace}, strategy "
+                      source=f"fields {start} to {stop - 1} of "
+                             f"{args.trace or scene_name(args)}, strategy "
                              f"{program.strategy}, exposure {args.exposure}, seed {args.seed}")
     with saving("--html", args.html), atomic_path(args.html) as tmp:
         tmp.write_text(text, encoding="utf-8")
