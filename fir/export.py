@@ -11,7 +11,13 @@ anything with the same attributes) with the field's emulated timestamp
   each marker ``NAME_x, NAME_y, NAME_z`` (metres), ``NAME_row`` (field
   lines), ``NAME_col`` (pixels), ``NAME_found`` (1 or 0) and ``NAME_reason``.
 * ``.trc``: OpenSim's tab-separated marker file (version 4 layout), in mm;
-  a marker not found is an empty cell.
+  a marker not found is an empty cell.  TRC has no place for a reason (OpenSim's
+  reader takes no extra header line and no extra column), so the reasons go
+  into a companion file beside it, ``NAME.trc.reasons.csv``
+  (:func:`reasons_path`): one row a TRC frame, ``Frame#``, ``Time`` and
+  ``field`` as in the TRC, then each marker's reason.  The two are written
+  together, both or neither (:func:`vme_sim.files.atomic_paths`); a reader of
+  the TRC alone never sees the companion.
 * ``.c3d``: binary, through the package ``c3d`` (``pip install
   'fir-rig[c3d]'``), in mm; a marker not found has residual -1.  The
   reasons are a parameter ``FIR:REASONS`` (one code a marker and field,
@@ -70,7 +76,7 @@ import numpy as np
 from .accuracy import failure_kind, is_wrong
 
 __all__ = ["Picture", "CentresTable", "CENTRE_FORMATS", "MARKER_REASONS", "centres_format",
-           "marker_reason", "write_centres"]
+           "marker_reason", "reasons_path", "write_centres"]
 
 CENTRE_FORMATS: tuple[str, ...] = ("csv", "trc", "c3d")
 """File suffixes :func:`write_centres` knows."""
@@ -230,8 +236,14 @@ def centres_format(path: str | os.PathLike) -> str:
     return kind
 
 
+def reasons_path(path: str | os.PathLike) -> Path:
+    """The companion file of a TRC file that holds its markers' reasons: ``PATH.reasons.csv``."""
+    return Path(f"{os.fspath(path)}.reasons.csv")
+
+
 def write_centres(table: CentresTable, path: str | os.PathLike, picture: Picture, *,
-                  kind: str | None = None, note: str = "", name: str | None = None) -> Path:
+                  kind: str | None = None, note: str = "", name: str | None = None,
+                  reasons: str | os.PathLike | None = None) -> Path:
     """Write ``table`` to ``path`` as CSV, TRC or C3D (``kind``, default from the suffix).
 
     Parameters
@@ -247,6 +259,10 @@ def write_centres(table: CentresTable, path: str | os.PathLike, picture: Picture
         One line saying where the centres came from (CSV comment, C3D parameter).
     name : str, optional
         The file's name as the TRC header gives it (default the name of ``path``).
+    reasons : path, optional
+        TRC only: where the companion file of reasons goes (default
+        :func:`reasons_path` of ``path``; the command line gives a temporary
+        path it renames with the TRC).  CSV and C3D hold their reasons.
 
     Raises
     ------
@@ -270,6 +286,8 @@ def write_centres(table: CentresTable, path: str | os.PathLike, picture: Picture
         p.write_text(_csv_text(table, picture, note), encoding="utf-8", newline="")
     elif kind == "trc":
         p.write_text(_trc_text(table, picture, name or p.name), encoding="utf-8", newline="")
+        Path(reasons_path(p) if reasons is None else reasons).write_text(
+            _reasons_text(table), encoding="utf-8", newline="")
     else:
         p.write_bytes(_c3d_bytes(table, picture, note))
     return p
@@ -346,6 +364,16 @@ def _trc_text(table: CentresTable, picture: Picture, name: str) -> str:
                 cells += ["", "", ""]
         lines.append("\t".join(cells))
     return "\n".join(lines) + "\n"
+
+
+def _reasons_text(table: CentresTable) -> str:
+    """The TRC's companion: per TRC frame, its time, field and every marker's reason."""
+    out = io.StringIO()
+    w = csv.writer(out, lineterminator="\n")
+    w.writerow(["Frame#", "Time", "field", *table.markers])
+    for i, (t, f, reasons) in enumerate(zip(table.t_ns, table.fields, table.reasons)):
+        w.writerow([i + 1, _seconds(int(t)), int(f), *reasons])
+    return out.getvalue()
 
 
 def _c3d_bytes(table: CentresTable, picture: Picture, note: str) -> bytes:

@@ -124,6 +124,43 @@ def test_trc_keeps_to_what_opensim_reads(hidden_heel_trace, expected, tmp_path, 
     np.testing.assert_array_equal(heel, np.isnan(expected[:, 4, 0]))
 
 
+def test_trc_reasons_beside_it(hidden_heel_trace, tmp_path, fir_cli):
+    """TRC's reasons go into NAME.trc.reasons.csv, row for row the CSV's, and import ignores it."""
+    trc, csv_out = tmp_path / "c.trc", tmp_path / "c.csv"
+    for out in (trc, csv_out):
+        assert fir_cli(["run", "--trace", str(hidden_heel_trace), "--plan", "gait6", "--seconds",
+                        str(N_FIELDS / 50), "--centres", str(out)])[0] == 0
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["c.csv", "c.trc", "c.trc.reasons.csv"]
+    markers = FirProgram("gait6").plan.markers
+    reasons = list(csv.DictReader(trc.with_name("c.trc.reasons.csv").open()))
+    rows = list(csv.DictReader(line for line in csv_out.read_text().splitlines()
+                               if not line.startswith("#")))
+    trc_rows = [line.split("\t") for line in trc.read_text().split("\n")[5:] if line]
+    assert len(reasons) == len(rows) == len(trc_rows) == N_FIELDS
+    for r, c, t in zip(reasons, rows, trc_rows):
+        assert [r["Frame#"], r["Time"]] == t[:2] and r["field"] == c["field"]
+        assert [r[m] for m in markers] == [c[f"{m}_reason"] for m in markers]
+    assert sum(r["heel"] == "marker hidden" for r in reasons) >= 5
+    back = tmp_path / "back.npz"
+    rc, _, err = fir_cli(["import", str(trc), "--out", str(back), "--gaps", "flag"])
+    assert rc == 0, err
+
+
+def test_trc_and_its_reasons_are_written_together(hidden_heel_trace, tmp_path, fir_cli,
+                                                  monkeypatch):
+    """A failure while writing the reasons leaves neither file (nor a temporary one)."""
+    import fir.export as export
+
+    def failing(table):
+        raise OSError(28, "No space left on device")
+
+    monkeypatch.setattr(export, "_reasons_text", failing)
+    rc, _, err = fir_cli(["run", "--trace", str(hidden_heel_trace), "--plan", "gait6",
+                          "--seconds", "0.2", "--centres", str(tmp_path / "c.trc")])
+    assert rc == 2 and "No space left" in err and err.count("\n") == 1
+    assert list(tmp_path.iterdir()) == []
+
+
 def test_c3d_reasons_and_residuals(hidden_heel_trace, expected, tmp_path, fir_cli):
     """C3D: a gap has residual -1 and FIR:REASONS holds each marker's reason by its code."""
     c3d = pytest.importorskip("c3d")

@@ -4,7 +4,7 @@ import os
 
 import pytest
 
-from vme_sim.files import atomic_path, check_writable
+from vme_sim.files import atomic_path, atomic_paths, check_writable
 
 
 def test_atomic_path_renames_on_success(tmp_path):
@@ -27,6 +27,39 @@ def test_atomic_path_keeps_old_file_on_error(tmp_path):
             raise RuntimeError("boom")
     assert out.read_text() == "old"
     assert sorted(p.name for p in tmp_path.iterdir()) == ["a.txt"]
+
+
+def test_atomic_paths_writes_both_or_neither(tmp_path, monkeypatch):
+    """Two files written together: both appear, or on an error or a failed rename neither."""
+    a, b = tmp_path / "a.trc", tmp_path / "a.trc.reasons.csv"
+    with atomic_paths(a, b) as (ta, tb):
+        ta.write_text("A")
+        tb.write_text("B")
+        assert not a.exists() and not b.exists()
+    assert a.read_text() == "A" and b.read_text() == "B"
+    a.unlink()
+    b.unlink()
+    with pytest.raises(RuntimeError):
+        with atomic_paths(a, b) as (ta, tb):
+            ta.write_text("A")
+            raise RuntimeError("boom")
+    assert list(tmp_path.iterdir()) == []
+    real = os.replace
+
+    def second_fails(src, dst):
+        if str(dst) == str(b):
+            raise OSError(28, "No space left on device")
+        return real(src, dst)
+
+    monkeypatch.setattr(os, "replace", second_fails)
+    with pytest.raises(OSError):
+        with atomic_paths(a, b) as (ta, tb):
+            ta.write_text("A")
+            tb.write_text("B")
+    assert list(tmp_path.iterdir()) == []
+    with pytest.raises(ValueError, match="distinct"):
+        with atomic_paths(a, tmp_path / "." / "a.trc"):
+            pass
 
 
 def test_atomic_path_mode_is_not_private(tmp_path):

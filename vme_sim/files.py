@@ -24,7 +24,7 @@ from typing import BinaryIO, Callable, Iterator
 
 import numpy as np
 
-__all__ = ["atomic_path", "atomic_dir", "check_writable", "same_file", "Stopped",
+__all__ = ["atomic_path", "atomic_paths", "atomic_dir", "check_writable", "same_file", "Stopped",
            "stop_on_signals", "check_stopped", "read_npy"]
 
 
@@ -150,6 +150,49 @@ def atomic_path(path: str | os.PathLike, suffix: str | None = None) -> Iterator[
     except BaseException:
         with contextlib.suppress(FileNotFoundError):
             tmp_path.unlink()
+        raise
+
+
+@contextlib.contextmanager
+def atomic_paths(*paths: str | os.PathLike) -> Iterator[tuple[Path, ...]]:
+    """Yield temporary paths beside ``paths``; on success rename every one onto its path.
+
+    Files that belong together (a marker file and its companion) are written both or
+    neither: on any exception every temporary file is removed and every path is left as it
+    was, and if a rename fails the files already renamed are removed again, so no new file
+    stands without its companions.
+
+    Raises
+    ------
+    ValueError
+        From :func:`check_writable`, or for fewer than one path or twice the same path.
+    OSError
+        As :func:`atomic_path`.
+    """
+    if not paths:
+        raise ValueError("paths must name at least one file, got none")
+    finals = [check_writable(p) for p in paths]
+    if len({str(f.resolve()) for f in finals}) != len(finals):
+        raise ValueError(f"paths must be distinct files, got {[str(p) for p in paths]}")
+    with contextlib.ExitStack() as stack:
+        # each atomic_path renames when its block ends; end them by hand, in order, instead
+        managers = [atomic_path(p) for p in finals]
+        tmps = tuple(stack.enter_context(m) for m in managers)
+        yield tmps
+        check_stopped()
+        stack.pop_all()
+    done: list[Path] = []
+    try:
+        for m, final in zip(managers, finals):
+            m.__exit__(None, None, None)
+            done.append(final)
+    except BaseException:
+        for m in managers[len(done) + 1:]:
+            with contextlib.suppress(BaseException):
+                m.__exit__(RuntimeError, RuntimeError("an earlier rename failed"), None)
+        for f in done:
+            with contextlib.suppress(FileNotFoundError):
+                f.unlink()
         raise
 
 

@@ -8,13 +8,15 @@ picture in metres) and the whole-or-nothing write around
 from __future__ import annotations
 
 import argparse
+import os
 from pathlib import Path
 from typing import Any
 
-from vme_sim.files import atomic_path, check_writable
+from vme_sim.files import atomic_paths, check_writable, same_file
 from vme_sim.video import FIELD_COLS, PICTURE_HEIGHT_LINES
 
-from ..export import CENTRE_FORMATS, CentresTable, Picture, centres_format, write_centres
+from ..export import (CENTRE_FORMATS, CentresTable, Picture, centres_format, reasons_path,
+                      write_centres)
 from .common import UsageError, saving
 
 __all__ = ["add_centres_argument", "check_centres", "scene_picture", "write_centres_file"]
@@ -27,7 +29,8 @@ def add_centres_argument(p: argparse.ArgumentParser) -> None:
     p.add_argument("--centres", metavar="FILE", default=None,
                    help="with --plan: write the centres found in every field, with the field's "
                         "emulated time, found or not and why, as CSV (field lines, pixels and "
-                        "metres), TRC (OpenSim) or C3D, by the file's suffix "
+                        "metres), TRC (OpenSim; the reasons in FILE.reasons.csv beside it) or "
+                        "C3D, by the file's suffix "
                         f"({', '.join('.' + k for k in CENTRE_FORMATS)}); written whole or not "
                         "at all; 'fir-rig import' reads it back")
 
@@ -63,9 +66,16 @@ def check_centres(args: argparse.Namespace, scene: Any, program: Any, n_fields: 
         raise UsageError("--centres needs --plan (the built-in grid scan reports no markers)")
     try:
         kind = centres_format(path)
-        check_writable(path)
+        for p in _files(path, kind):
+            check_writable(p)
     except ValueError as exc:
         raise UsageError(f"--centres: {exc}") from None
+    trace = getattr(args, "trace", None)
+    for p in _files(path, kind)[1:]:
+        if isinstance(trace, str) and os.path.exists(trace) and same_file(p, trace):
+            raise UsageError(f"--centres: {p} (the reasons beside {Path(path).name}) is the "
+                             f"--trace file: writing it would destroy the input; choose another "
+                             f"name")
     if kind == "c3d":
         try:
             import c3d  # noqa: F401  # type: ignore[import-not-found]
@@ -86,6 +96,12 @@ def write_centres_file(args: argparse.Namespace, table: CentresTable, picture: P
                        program: Any) -> None:
     """Write the table to ``--centres`` whole or not at all."""
     note = f"fir-rig run, plan {program.plan.name}, strategy {program.strategy}"
-    with saving("--centres", args.centres), atomic_path(args.centres) as tmp:
-        write_centres(table, tmp, picture, kind=centres_format(args.centres), note=note,
-                      name=Path(args.centres).name)
+    kind = centres_format(args.centres)
+    with saving("--centres", args.centres), atomic_paths(*_files(args.centres, kind)) as tmps:
+        write_centres(table, tmps[0], picture, kind=kind, note=note,
+                      name=Path(args.centres).name, reasons=tmps[1] if len(tmps) > 1 else None)
+
+
+def _files(path: str, kind: str) -> tuple[Path, ...]:
+    """The files ``--centres`` writes: the file, and for TRC its companion of reasons."""
+    return (Path(path), reasons_path(path)) if kind == "trc" else (Path(path),)
