@@ -9,7 +9,7 @@ import fir.cli.render as render_cli
 from fir.cli.main import main
 from fir.port import ArrayPort, OffPicture
 from fir.program import FirProgram
-from fir.render import RecordingPort, draw_field, probe_groups
+from fir.render import CHORD_COLOUR, RecordingPort, draw_field, probe_groups
 from vme_sim.rig import Rig
 from vme_sim.scene.trace import TraceScene
 
@@ -170,9 +170,99 @@ def test_user_text_is_drawn_plain():
     assert name in texts and f"{name} (1)" in texts and ax.get_title(loc="left") == name
 
 
+def _frames(tmp_path, fields, extra=()):
+    """The RGB frames of a GIF rendered by the command line, and their records."""
+    from PIL import Image, ImageSequence
+    out = tmp_path / "f.gif"
+    assert main(["render", "--trace", str(TRACE), "--plan", "gait6", "--fields", fields,
+                 "--out", str(out), *extra]) == 0
+    with Image.open(out) as im:
+        return [np.asarray(f.convert("RGB")).astype(int) for f in ImageSequence.Iterator(im)]
+
+
+def _near(img, rgb, tol=40):
+    return np.abs(img - np.array(rgb)).max(axis=-1) <= tol
+
+
+def _hex(colour):
+    return [int(colour[i:i + 2], 16) for i in (1, 3, 5)]
+
+
+@pytest.mark.committed_data
+def test_gif_frames_show_centres_names_and_probes(tmp_path, scene):
+    """Each frame: a red cross at every centre found, its name in the names' colour right of it,
+    every matrix's probes in its colour, and a title that changes with the field."""
+    import fir.render as fr
+    frames = _frames(tmp_path, "40:43")
+    program = FirProgram("gait6")
+    kept = {}
+
+    def prog(port, info):
+        kept[info.index] = RecordingPort(port)
+        return program(kept[info.index], info)
+
+    recs = list(Rig(scene).run(prog, 43))[40:]
+    canvas = render_cli._Canvas(1.0, (256, 384))           # the frames' geometry
+    to_px = canvas.ax.transData.transform
+    h = frames[0].shape[0]
+    for img, rec in zip(frames, recs):
+        centres = {m: c for m, c in rec.result["centres"].items() if c is not None}
+        assert len(centres) >= 4
+        for name, (r, c) in centres.items():
+            x, y = to_px((c, r))
+            col, row = int(x), int(h - y)
+            cross = _near(img[row - 2:row + 3, col - 2:col + 3], _hex(fr._CENTRE_COLOUR))
+            assert cross.sum() >= 5, name
+            label = img[row - 8:row + 8, col + 4:col + 12 + 6 * len(name)]
+            # the names' pale yellow (and the wrong finds' gold), antialiased: yellow, not white
+            named = (label[..., 0] > 100) & (label[..., 1] > 100) & (label[..., 2] < label[..., 0] - 30)
+            assert named.sum() >= 4 * len(name), name
+        groups = probe_groups(kept[rec.field].probe_points(), program.plan, rec.result)
+        cs = np.array(list(centres.values()))
+        for j, pts in enumerate(groups.values()):
+            # the probes clear of the markers (a hit lies under its marker's cross and name)
+            far = np.hypot(*(pts[:, None, :] - cs[None, :, :]).transpose(2, 0, 1)).min(axis=1) > 9
+            pts = pts[far]
+            if len(pts) < 3:
+                continue
+            xy = to_px(np.stack([pts[:, 1], pts[:, 0]], axis=1))
+            px = img[(h - xy[:, 1]).astype(int), xy[:, 0].astype(int)]
+            shown = _near(px, _hex(fr.PROBE_COLOURS[j]), 60).mean()
+            assert shown >= 0.6, (rec.field, j, shown)
+    x0, y0, dx, dy = render_cli._AX_RECT
+    title = (slice(0, h - int((y0 + dy) * h)), slice(int(x0 * frames[0].shape[1]), None))
+    for a, b in zip(frames, frames[1:]):
+        assert (a[title] != b[title]).any(axis=-1).sum() > 50      # field, time, probes
+
+
+@pytest.mark.committed_data
+def test_fast_frames_are_matplotlibs_drawing(scene):
+    """A frame drawn over the blitted background with cached glyphs is, to a few pixels of text,
+    the frame matplotlib draws whole: nothing is lost on the way to speed."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+    program = FirProgram("gait6")
+    f = next(render_cli.rendered_fields(Rig(scene), program, 40, 41))
+    canvas = render_cli._Canvas(1.0, (256, 384))
+    render_cli._draw(canvas.ax, f, program, 200, True)
+    fast = np.asarray(canvas.image()).astype(int)
+    fig = Figure(figsize=render_cli._FIG_IN, dpi=100)
+    ax = fig.add_axes(render_cli._AX_RECT)
+    ref_canvas = FigureCanvasAgg(fig)
+    render_cli._draw(ax, f, program, 200, True)
+    draw_field(ax, np.zeros((256, 384), np.uint8), 0, legend=False, names=False)  # axes' labels
+    ax.images[-1].remove()
+    ref_canvas.draw()
+    ref = np.asarray(ref_canvas.buffer_rgba())[..., :3].astype(int)
+    assert fast.shape == ref.shape
+    differ = (np.abs(fast - ref).max(axis=-1) > 60).mean()
+    assert differ < 0.01
+
+
 def test_chords_are_visible(tmp_path, scene):
-    """--chords changes, inside the field, at least four screen pixels for every pixel a chord read
-    (at --scale 2: a line over every chord, drawn over the white markers too)."""
+    """--chords changes, inside the field, at least eight screen pixels for every pixel a chord read,
+    five of them in the chords' magenta (at --scale 2: a line 2.4 points wide over every chord, over
+    the white markers and either side of a centre's cross)."""
     from PIL import Image
     imgs = []
     for extra in ([], ["--chords"]):
@@ -195,7 +285,8 @@ def test_chords_are_visible(tmp_path, scene):
 
     list(Rig(scene).run(prog, 41))
     read = len(kept[40].chord_pixels())
-    assert read > 100 and changed >= 4 * read
+    magenta = int(_near(imgs[1][inside], _hex(CHORD_COLOUR)).sum())
+    assert read > 100 and changed >= 8 * read and magenta >= 5 * read
 
 
 def test_render_pngs(tmp_path, capsys):
