@@ -2,6 +2,7 @@
 
 import io
 import re
+import shutil
 import subprocess
 import sys
 
@@ -47,6 +48,25 @@ def test_acceptance_break_on_overrun_shows_the_clock():
     assert lines[i + 1].startswith(f"field {first.field} #") and " deadline " in lines[i + 1]
     clock = lines[lines.index("(fir) show clock") + 1]
     assert clock.startswith(f"clock {ms(first.deadline_ns)} ms: field {first.field}, ")
+    assert f"deadline {ms(first.deadline_ns)} ms, 0.000000 ms left" in clock
+
+
+def test_the_acceptance_command_as_typed_in_bash():
+    """``echo "break overrun\\ncontinue\\nshow clock" | fir-rig debug ...`` in bash, whose echo
+    leaves the \\n as two characters, does what three piped lines do."""
+    bash = shutil.which("bash")
+    if bash is None:
+        pytest.skip("no bash on this machine")
+    recs, _ = _plain(100, costs=CostTable.parse("probe=0.2"))
+    first = next(r for r in recs if r.overrun)
+    out = subprocess.run(
+        [bash, "-c", f'echo "break overrun\\ncontinue\\nshow clock" | "{sys.executable}" '
+                     "-m fir.cli.main debug --seconds 2 --plan gait6 --cost probe=0.2"],
+        capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0 and out.stderr == ""
+    lines = out.stdout.splitlines()
+    assert "(fir) show clock" in lines and "break 0 (overrun)" in lines
+    clock = lines[lines.index("(fir) show clock") + 1]
     assert f"deadline {ms(first.deadline_ns)} ms, 0.000000 ms left" in clock
 
 

@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import argparse
 import sys
-from typing import Any
+from typing import Any, Iterable, Iterator
 
 from ..debug import Debugger
 from .common import UsageError
@@ -79,8 +79,16 @@ def command(args: argparse.Namespace) -> int:
                                                             if interactive else ""))
     if interactive:
         return _interactive(d)
-    failed = d.run(lines if lines is not None else sys.stdin, echo=True)
+    failed = d.run(_commands(lines if lines is not None else sys.stdin), echo=True)
     return 1 if failed else 0
+
+
+def _commands(lines: Iterable[str]) -> Iterator[str]:
+    """The commands of ``lines``: one a line, and a line holding the two characters ``\\n``
+    is several (bash's ``echo "break overrun\\ncontinue"`` passes them on unexpanded, where
+    sh's echo would have made two lines; no command has a backslash in it)."""
+    for line in lines:
+        yield from line.rstrip("\n").split("\\n")
 
 
 def _interactive(d: Debugger) -> int:
