@@ -27,6 +27,7 @@ import numpy as np
 __all__ = ["GlyphCanvas"]
 
 _SUB = 4           # glyph offsets a pixel
+_IDENTITY = np.array([[0x10000, 0], [0, 0x10000]])     # FreeType's 16.16 unit matrix
 
 
 def _renderer_class():
@@ -54,7 +55,8 @@ def _renderer_class():
             return face
 
         def _layout(self, s: str, prop):
-            """Glyph indices and x positions (px) of ``s``, or None when a glyph is missing."""
+            """The font, its size, the glyphs of ``s`` as (index, x in px, bbox in 1/64 px) and the
+            pen's travel (px); None when a character is not in the font."""
             font, size, chars = self._face(prop)
             font.set_size(size, self.dpi)
             flags = get_hinting_flag()
@@ -77,8 +79,7 @@ def _renderer_class():
                 out.append((idx, x, bbox))
                 x += adv
                 prev = idx
-            self._pen = x
-            return font, size, out
+            return font, size, out, x
 
         def get_text_width_height_descent(self, s, prop, ismath):
             if ismath or not s:
@@ -86,18 +87,18 @@ def _renderer_class():
             laid = self._layout(s, prop)
             if laid is None:
                 return super().get_text_width_height_descent(s, prop, ismath)
-            _, _, glyphs = laid
+            _, _, glyphs, pen = laid
             # as FreeType's text box in matplotlib: as wide as the pen's travel, as tall as the ink
             y0 = min(0, min(b[1] for _, _, b in glyphs))
             y1 = max(b[3] for _, _, b in glyphs)
-            return self._pen, (y1 - y0) / 64.0, -y0 / 64.0
+            return pen, (y1 - y0) / 64.0, -y0 / 64.0
 
         def draw_text(self, gc, x, y, s, prop, angle, ismath=False, mtext=None):
             laid = None if (ismath or angle or not gc.get_antialiased() or not s) else \
                 self._layout(s, prop)
             if laid is None:
                 return super().draw_text(gc, x, y, s, prop, angle, ismath, mtext)
-            font, size, glyphs = laid
+            font, size, glyphs, _ = laid
             up = self.height - y                    # FreeType's y is upwards
             ox, oy = round(x * _SUB) / _SUB, round(up * _SUB) / _SUB
             ix, iy = math.floor(ox), math.floor(oy)
@@ -124,10 +125,10 @@ def _renderer_class():
                 bm = self._bitmaps.get(key)
                 if bm is None:
                     font.set_size(size, self.dpi)
-                    font._set_transform(np.array([[0x10000, 0], [0, 0x10000]]),
-                                        [round(0x40 * gf), round(0x40 * fy)])
+                    font._set_transform(_IDENTITY, [round(0x40 * gf), round(0x40 * fy)])
                     b = font._render_glyph(idx, flags, RenderMode.NORMAL)
                     bm = self._bitmaps[key] = (np.array(b.buffer), int(b.left), int(b.top))
+                    font._set_transform(_IDENTITY, [0, 0])   # the shared font as it was
                 if bm[0].size:
                     parts.append((bm[0], gi + bm[1], bm[2]))
             if not parts:
