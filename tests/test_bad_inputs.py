@@ -334,6 +334,8 @@ CASES: list[Case] = [
       setup=lambda d: os.symlink("t.npz", d / "r.html"), ident="render --html symlink-to-trace"),
     C("degenerate", f"{RUN} --centres c.bvh", "--centres"),
     C("degenerate", "render --trace t.npz --fields 0:2 --html r.html", "--html"),
+    C("degenerate", "run --seconds 0.1 --timing m68k-plan", "--timing"),
+    C("degenerate", "run --seconds 0.1 --plan gait6-arc --timing m68k-plan", "--timing"),
     C("overwrite", "render --trace t.npz --plan gait6 --fields 0:2 --out t.gif", "--out",
       setup=lambda d: os.symlink("t.npz", d / "t.gif"), ident="render --out symlink-to-trace.gif"),
     C("overwrite", "render --trace t.npz --plan p.gif --fields 0:2 --out p.gif", "--out",

@@ -13,7 +13,7 @@ from hypothesis import strategies as st
 
 from vme_sim.m68k import ADDRESS_MAP, DIGIMAX, FRAMESTORE, RAM, available, decode, fir_program
 from vme_sim.m68k.bus import FIELD_ROW_BYTES, framestore_address
-from vme_sim.m68k.programs import program_files, source_instructions
+from vme_sim.m68k.programs import PROGRAMS, load_program, program_files, source_instructions
 
 needs_cpu = pytest.mark.skipif(not available(), reason="the optional 68000 core (machine68k) is "
                                "not installed: pip install '.[m68k]'")
@@ -39,14 +39,21 @@ def test_framestore_address_is_line_major_with_interlace():
     assert decode(framestore_address(1, 1, 255, 383)) is FRAMESTORE[1]
 
 
-def _norm_operand(op: str, labels: dict[str, int]) -> str:
-    op = op.replace("%", "").replace(" ", "").lower()
+def _norm_operand(op: str, labels: dict[str, int], symbols: dict[str, int] | None = None) -> str:
+    op = op.replace("%", "").replace(" ", "").lower().replace("sp", "a7")
     if op in labels:
         return f"@{labels[op]:x}"
+    if symbols:      # the source's .equ names, as numbers
+        op = re.sub(r"[a-z_][a-z0-9_]*", lambda m: str(symbols.get(m.group(0), m.group(0))), op)
+        op = re.sub(r"0x([0-9a-f]+)", lambda m: str(int(m.group(1), 16)), op)
     op = re.sub(r"#(-?)\$([0-9a-f]+)", lambda m: f"#{int(m.group(1) + m.group(2), 16)}", op)
     op = re.sub(r"#(-?\d+)", lambda m: f"#{int(m.group(1)) & 0xffffffff}", op)
-    op = re.sub(r"^\(\$([0-9a-f]+),(a\d)\)$", lambda m: f"{int(m.group(1), 16)}({m.group(2)})", op)
-    op = re.sub(r"^0\((a\d,d\d\.l)\)$", r"(\1)", op)
+    op = re.sub(r"^\((-?)\$([0-9a-f]+),(a\d)\)$",
+                lambda m: f"{int(m.group(1) + m.group(2), 16)}({m.group(3)})", op)
+    op = re.sub(r"^\((-?)\$([0-9a-f]+),(a\d,d\d\.[wl])\)$",
+                lambda m: f"{int(m.group(1) + m.group(2), 16)}({m.group(3)})", op)
+    op = re.sub(r"^0\((a\d(,d\d\.[wl])?)\)$", r"(\1)", op)
+    op = re.sub(r"^\$([0-9a-f]+)\.l$", lambda m: str(int(m.group(1), 16)), op)
     op = re.sub(r"^\$([0-9a-f]+)$", lambda m: f"@{int(m.group(1), 16) - 0x1000:x}", op)
     return op
 
@@ -59,11 +66,13 @@ def _split(text: str) -> tuple[str, list[str]]:
 
 
 @needs_cpu
-def test_machine_code_disassembles_to_the_source():
-    """Musashi's disassembly of fir.bin is fir.s instruction for instruction, branches included."""
+@pytest.mark.parametrize("name", sorted(PROGRAMS))
+def test_machine_code_disassembles_to_the_source(name):
+    """Musashi's disassembly of each program's .bin is its source instruction for instruction,
+    branches included (fir.s alone; fir.s then plan.s for the plan interpreter)."""
     from vme_sim.m68k.listing import disassemble
 
-    prog = fir_program()
+    prog = load_program(name)
     dis = disassemble(prog)
     src = source_instructions(prog.source)
     assert len(dis) == len(src)
@@ -77,29 +86,33 @@ def test_machine_code_disassembles_to_the_source():
         if code and not code.startswith("."):
             off += len(dis[k][1])
             k += 1
+    symbols = {m.group(1).lower(): int(m.group(2), 0) for m in
+               re.finditer(r"^\s*\.equ\s+(\w+),\s*(\S+)", prog.source, re.M)}
     for (o, _, text), line in zip(dis, src):
         m1, ops1 = _split(text)
         m2, ops2 = _split(line)
-        m2 = m2.replace("bsr.w", "bsr").replace(".s", "")
+        m2 = m2.replace("bsr.w", "bsr").replace(".s", "").replace("bra.w", "bra")
+        m2 = re.sub(r"^(b[a-z]{2})\.w$", r"\1", m2)
         assert m1 == m2, (hex(o), text, line)
-        assert [_norm_operand(x, {}) for x in ops1] == [_norm_operand(x, labels) for x in ops2], \
-            (hex(o), text, line)
+        assert [_norm_operand(x, {}) for x in ops1] == \
+            [_norm_operand(x, labels, symbols) for x in ops2], (hex(o), text, line)
     assert prog.entries == {name: labels[name] for name in prog.entries}
 
 
 @pytest.mark.skipif(shutil.which("m68k-linux-gnu-as") is None,
                     reason="the development-time assembler (Debian binutils-m68k-linux-gnu) is "
                            "not installed")
-def test_committed_bytes_are_the_source_assembled():
-    """Reassembling fir.s gives fir.bin and fir.sym byte for byte."""
+@pytest.mark.parametrize("name", sorted(PROGRAMS))
+def test_committed_bytes_are_the_source_assembled(name):
+    """Reassembling each program's sources gives its .bin and .sym byte for byte."""
     from pathlib import Path
 
     from vme_sim.m68k.programs import assemble
 
-    src, binf, sym = (Path(str(f)) for f in program_files("fir"))
-    code, entries = assemble(src)
-    assert code == binf.read_bytes()
-    assert entries == fir_program().entries
+    srcs, binf, _ = program_files(name)
+    code, entries = assemble([Path(str(s)) for s in srcs])
+    assert code == Path(str(binf)).read_bytes()
+    assert entries == load_program(name).entries
 
 
 @needs_cpu

@@ -146,6 +146,10 @@ def add_run_arguments(p: argparse.ArgumentParser) -> None:
                         "again (twice the run time)")
 
 
+TIMINGS: tuple[str, ...] = ("cost-table", "m68k", "m68k-plan")
+"""What ``--timing`` may name."""
+
+
 def add_rig_arguments(p: argparse.ArgumentParser) -> None:
     """The rig's options (duration, seed, costs, overrun, video chain, faults, timing)."""
     p.add_argument("--seconds", type=ranged("--seconds"), default=None, metavar="S",
@@ -170,11 +174,13 @@ def add_rig_arguments(p: argparse.ArgumentParser) -> None:
                    help=f"sync jitter: standard deviation of a per-line offset, "
                         f"{range_text('--jitter')} (default 0; the paper estimates about 1)")
     add_fault_arguments(p)
-    p.add_argument("--timing", choices=("cost-table", "m68k"), default="cost-table",
-                   help="what an operation of the analysis costs: the cost table (default), or "
+    p.add_argument("--timing", choices=TIMINGS, default="cost-table",
+                   help="what an operation of the analysis costs: the cost table (default), "
                         "the cycles of FIR's routines run as 68000 code on an emulated MC68000 "
-                        "(needs pip install 'fir-rig[m68k]'; scans, chord runs, centres and "
-                        "exclusion tests only)")
+                        "(m68k), or the whole field run by the 68000 plan interpreter, entered "
+                        "by the field interrupt (m68k-plan; needs --plan) (both need pip "
+                        "install 'fir-rig[m68k]'; scans, chord runs, centres and exclusion "
+                        "tests only)")
     add_cpu_arguments(p)
 
 
@@ -248,14 +254,31 @@ def build_scene(args: argparse.Namespace):
 
 
 def build_program(args: argparse.Namespace, scene: Any):
-    """What analyses each field: FIR with ``--plan``, else the built-in systematic grid scan."""
+    """What analyses each field: FIR with ``--plan``, else the built-in systematic grid scan.
+
+    With ``--timing m68k-plan``, FIR's plan compiled for the 68000 plan interpreter
+    (:class:`fir.cpu_plan.CpuPlanProgram`).
+    """
     program = build_fir_program(args) if hasattr(args, "plan") else None
+    plan_timing = getattr(args, "timing", "cost-table") == "m68k-plan"
     if program is not None:
         missing = [m for m in program.plan.markers if m not in scene.marker_names]
         if missing:
             raise UsageError(f"--plan {args.plan}: the scene has no marker {', '.join(missing)} "
                              f"(it has {', '.join(scene.marker_names)})")
+        if plan_timing:
+            if program.strategy != "plan":
+                raise UsageError(f"--timing m68k-plan runs the plan strategy, not --strategy "
+                                 f"{program.strategy}")
+            from ..cpu_plan import CpuPlanProgram
+            try:
+                return CpuPlanProgram(program.plan)
+            except ValueError as exc:
+                raise UsageError(f"--timing m68k-plan: {exc}; use --timing m68k or "
+                                 f"cost-table") from None
         return program
+    if plan_timing:
+        raise UsageError("--timing m68k-plan needs --plan (the 68000 runs a FIR plan)")
     diameter = getattr(scene, "diameter", None)
     return GridProgram() if diameter is None else GridProgram(diameter=diameter)
 
@@ -393,13 +416,24 @@ def execute(args: argparse.Namespace, scene: Any, program: Any) -> int:
 
 
 def build_timing(args: argparse.Namespace, program: Any, faults):
-    """The 68000 timing ``--timing m68k`` asks for (None: the cost table), checked first."""
-    if getattr(args, "timing", "cost-table") != "m68k":
+    """The 68000 timing ``--timing m68k`` or ``m68k-plan`` asks for (None: the cost table),
+    checked first."""
+    name = getattr(args, "timing", "cost-table")
+    if name not in ("m68k", "m68k-plan"):
         return None
     from vme_sim.m68k import available
     if not available():
-        raise UsageError("--timing m68k: the 68000 core is not installed: "
-                         "pip install 'fir-rig[m68k]'")
+        raise UsageError(f"--timing {name}: the 68000 core is not installed: "
+                         f"pip install 'fir-rig[m68k]'")
+    if name == "m68k-plan":
+        if faults.bus_timeout_rate:
+            raise UsageError("--timing m68k-plan decodes bus errors from the address; drop "
+                             "--bus-timeout (or use --timing cost-table)")
+        if getattr(args, "events", None) is not None:
+            raise UsageError("--events records the port's operations one by one; the 68000 "
+                             "plan interpreter runs a field in one go (use --timing m68k)")
+        from vme_sim.m68k.interp import CpuPlanTiming
+        return CpuPlanTiming(mhz=float(args.cpu_mhz), wait_states=int(args.wait_states))
     plan = getattr(program, "plan", None)
     if plan is not None:
         for m in plan.matrices:

@@ -2,8 +2,11 @@
 
 ``programs/fir.s`` is FIR's inner loops in 68000 assembly (probe, chord
 centre, exclusion test, raster scan); ``programs/fir.bin`` is its machine
-code and ``programs/fir.sym`` the offsets of its routines, both made from the
-source by ``python -m vme_sim.m68k --assemble`` with GNU binutils for
+code and ``programs/fir.sym`` the offsets of its routines.  ``programs/plan.s``
+is the plan interpreter, which runs a whole field (:mod:`vme_sim.m68k.interp`);
+it is assembled after ``fir.s`` into one program, ``plan.bin`` and ``plan.sym``,
+so that it calls FIR's routines.  All are made from the sources by
+``python -m vme_sim.m68k --assemble`` with GNU binutils for
 the m68k (``m68k-linux-gnu-as``, a development-time tool; the bytes are
 committed, so running them needs no assembler).  ``--check`` reassembles and
 compares; ``--listing`` prints address, bytes, instruction and the cycles of
@@ -19,9 +22,13 @@ from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
 
-__all__ = ["Program", "fir_program", "source_instructions", "assemble", "program_files"]
+__all__ = ["Program", "PROGRAMS", "fir_program", "plan_program", "load_program",
+           "source_instructions", "assemble", "program_files"]
 
 _DIR = "programs"
+
+PROGRAMS: dict[str, tuple[str, ...]] = {"fir": ("fir",), "plan": ("fir", "plan")}
+"""Each program and the sources assembled, in order, into it."""
 
 
 @dataclass(frozen=True)
@@ -55,19 +62,33 @@ class Program:
 
 
 def program_files(name: str):
+    """``(sources, bin, sym)`` of program ``name``: its source files in order, its two outputs."""
     base = resources.files(__package__).joinpath(_DIR)
-    return base.joinpath(f"{name}.s"), base.joinpath(f"{name}.bin"), base.joinpath(f"{name}.sym")
+    return (tuple(base.joinpath(f"{s}.s") for s in PROGRAMS[name]), base.joinpath(f"{name}.bin"),
+            base.joinpath(f"{name}.sym"))
+
+
+def load_program(name: str) -> Program:
+    """Program ``name`` of :data:`PROGRAMS` as committed (``programs/NAME.bin`` and ``.sym``)."""
+    if name not in PROGRAMS:
+        raise ValueError(f"name must be one of {', '.join(PROGRAMS)}, got {name!r}")
+    srcs, binf, sym = program_files(name)
+    entries = {}
+    for line in sym.read_text().splitlines():
+        if line.strip():
+            off, routine = line.split()
+            entries[routine] = int(off, 16)
+    return Program(name, binf.read_bytes(), entries, "".join(s.read_text() for s in srcs))
 
 
 def fir_program() -> Program:
     """FIR's routines as committed (``programs/fir.bin`` and ``fir.sym``)."""
-    src, binf, sym = program_files("fir")
-    entries = {}
-    for line in sym.read_text().splitlines():
-        if line.strip():
-            off, name = line.split()
-            entries[name] = int(off, 16)
-    return Program("fir", binf.read_bytes(), entries, src.read_text())
+    return load_program("fir")
+
+
+def plan_program() -> Program:
+    """The plan interpreter with FIR's routines (``programs/plan.bin`` and ``plan.sym``)."""
+    return load_program("plan")
 
 
 def source_instructions(source: str) -> list[str]:
@@ -89,8 +110,10 @@ def source_instructions(source: str) -> list[str]:
     return out
 
 
-def assemble(source: Path, tool_prefix: str = "m68k-linux-gnu-") -> tuple[bytes, dict]:
-    """Assemble ``source`` with GNU as for the 68000: (machine code, global entry offsets).
+def assemble(source, tool_prefix: str = "m68k-linux-gnu-") -> tuple[bytes, dict]:
+    """Assemble ``source`` (a path, or paths assembled as one) with GNU as for the 68000.
+
+    Returns (machine code, global entry offsets).
 
     Raises RuntimeError when the assembler is not installed (a development-time
     tool: Debian's ``binutils-m68k-linux-gnu``).
@@ -103,7 +126,8 @@ def assemble(source: Path, tool_prefix: str = "m68k-linux-gnu-") -> tuple[bytes,
     with tempfile.TemporaryDirectory() as tmp:
         obj = Path(tmp) / "out.o"
         binf = Path(tmp) / "out.bin"
-        subprocess.run([tools["as"], "-m68000", "-o", str(obj), str(source)], check=True)
+        sources = [source] if isinstance(source, (str, Path)) else list(source)
+        subprocess.run([tools["as"], "-m68000", "-o", str(obj), *map(str, sources)], check=True)
         subprocess.run([tools["objcopy"], "-O", "binary", str(obj), str(binf)], check=True)
         nm = subprocess.run([tools["nm"], str(obj)], check=True, capture_output=True,
                             text=True).stdout

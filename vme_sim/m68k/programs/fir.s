@@ -69,6 +69,7 @@ run_done:
 |        horizontal chord). The centre is (row + (down - up) / 2, mc + (right2 - left2) / 2).
         .globl  centre
 centre:
+centre_chords:
         moveq   #0,%d2
         move.w  %d0,%d2
         mulu.w  #768,%d2
