@@ -41,11 +41,25 @@ Commands (a word may be shortened to its first letter where shown)::
     show window [R C [H]]  the field around (R, C) (field line, pixel; default the point
                            just read) as text, H lines each side (1..40, default 5)
                            and 2H pixels
+    stepi [N]              (si) with --timing m68k: the next N 68000 instructions (1..100000)
+                           of this field as the plan interpreter runs it, each with its
+                           address and cycles, then the next instruction
+    regs                   with --timing m68k: D0-D7, A0-A7, PC, SR, cycles and instructions
+                           so far, and the next instruction
     help                   (h, ?) this list
     quit                   (q)
 
 Times are emulated times in ms from the start of the run, printed to the
 ns; points are (row, col) in field lines and pixels.
+
+The 68000.  Given a ``cpu`` (the command line gives one with ``--timing m68k``:
+a :class:`vme_sim.m68k.interp.FieldStepper` of the plan compiled by
+:func:`fir.cpu_plan.compile_plan`), ``stepi`` runs the field under the cursor
+as the 68000 plan interpreter runs it -- the field as the Digimax stored it in
+its memory, the field interrupt raised when its analysis starts -- one
+instruction at a time, beside the operations the other commands step (the
+interpreter finds the same centres with the same counts).  A new field starts
+a new 68000 run.
 
 References
 ----------
@@ -124,6 +138,10 @@ class Debugger:
         Fields to run (>= 1).
     write : callable, optional
         Where output lines go (default: collected in :attr:`lines`).
+    cpu : optional
+        A 68000 stepper for ``stepi`` and ``regs`` (see the module): ``start(image,
+        field, start_ns)``, ``step()``, ``registers()``, ``next_instruction()``,
+        ``cycles``, ``instructions``, ``finished``, ``fault``, ``field``.
 
     Examples
     --------
@@ -138,7 +156,7 @@ class Debugger:
     """
 
     def __init__(self, rig: Any, program: Any, fields: int,
-                 write: Callable[[str], Any] | None = None) -> None:
+                 write: Callable[[str], Any] | None = None, cpu: Any = None) -> None:
         if isinstance(fields, bool) or not isinstance(fields, int) or fields < 1:
             raise ValueError(f"fields must be a whole number >= 1, got {fields!r}")
         plan = getattr(program, "plan", None)
@@ -159,6 +177,7 @@ class Debugger:
         self._ended = False
         self._fired: set = set()             # (breakpoint, field) of one-shot stops done
         self.failed = 0                      # commands refused
+        self._cpu = cpu
         self._next_field()
 
     # -- walking the stops -----------------------------------------------------------
@@ -595,7 +614,65 @@ class Debugger:
                     "the next)" if self._rig.overrun == "late" else
                     "  (the field as the Digimax stored it)")
 
-    _VERBS = {"s": _step, "step": _step, "n": _step, "next": _step, "f": _finish, "finish": _finish, "c": _continue,
+    # -- the 68000 ---------------------------------------------------------------------
+    def _cpu_here(self):
+        cpu = self._cpu
+        if cpu is None:
+            raise DebugError("stepi and regs need the 68000: run the monitor with --timing m68k")
+        if self._ended:
+            raise DebugError("the run has ended")
+        rec = self._rec
+        if rec.skipped:
+            raise DebugError(f"field {rec.field} was skipped: the 68000 did not analyse it")
+        if cpu.field != rec.field:
+            cpu.start(self._rig.render(rec.field), rec.field, rec.analysis_start_ns)
+            self._write(f"68000: field {rec.field}, the field interrupt at "
+                        f"{ms(rec.analysis_start_ns)} ms enters the plan interpreter")
+        return cpu
+
+    def _next_line(self, cpu) -> str:
+        if cpu.fault is not None:
+            return f"68000: ended by a bus error at {cpu.fault:#08x}"
+        if cpu.finished:
+            return (f"68000: the handler has returned (RTE) after {cpu.total_cycles} cycles, "
+                    f"{cpu.instructions} instructions")
+        addr, text = cpu.next_instruction()
+        return f"next {addr:06x}  {text}"
+
+    def _stepi(self, args: list[str]) -> None:
+        if len(args) > 1:
+            raise DebugError(f"stepi takes at most a count, got {' '.join(args)!r}")
+        n = _whole(args[0], "the instruction count", 1, 100_000) if args else 1
+        cpu = self._cpu_here()
+        shown = 0
+        for _ in range(n):
+            got = cpu.step()
+            if got is None:
+                break
+            shown += 1
+            if n <= 20:
+                addr, text, cyc = got
+                self._write(f"  {addr:06x}  {text:<36} {cyc:>4} cycles")
+        if n > 20:
+            self._write(f"  {shown} instructions")
+        self._write(self._next_line(cpu))
+
+    def _regs(self, args: list[str]) -> None:
+        if args:
+            raise DebugError("regs takes nothing")
+        cpu = self._cpu_here()
+        r = cpu.registers()
+        self._write("  " + " ".join(f"D{i} {r[f'D{i}']:08x}" for i in range(8)))
+        self._write("  " + " ".join(f"A{i} {r[f'A{i}']:08x}" for i in range(8)))
+        sr = r["SR"]
+        flags = "".join(ch if sr & bit else "-" for ch, bit in
+                        (("X", 16), ("N", 8), ("Z", 4), ("V", 2), ("C", 1)))
+        self._write(f"  PC {r['PC']:06x}  SR {sr:04x} (S{(sr >> 13) & 1} I{(sr >> 8) & 7} "
+                    f"{flags})  {cpu.total_cycles} cycles, {cpu.instructions} instructions "
+                    f"since the interrupt")
+        self._write(self._next_line(cpu))
+
+    _VERBS = {"si": _stepi, "stepi": _stepi, "regs": _regs, "s": _step, "step": _step, "n": _step, "next": _step, "f": _finish, "finish": _finish, "c": _continue,
               "continue": _continue, "cont": _continue, "b": _break, "break": _break,
               "d": _delete, "delete": _delete, "show": _show, "h": _help, "help": _help,
               "?": _help}

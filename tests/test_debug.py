@@ -212,3 +212,62 @@ def test_skipped_fields_say_so():
     assert d.field == k and d.lines[-3] == f"field {k}: skipped (the analysis before it ran late)"
     assert d.lines[-2].startswith(f"clock: field {k} was skipped, not analysed")
     assert d.lines[-1] == f"field {k} was skipped: nothing was looked for"
+
+
+needs_cpu = pytest.mark.skipif(
+    __import__("importlib").util.find_spec("machine68k") is None,
+    reason="the optional 68000 core (machine68k) is not installed: pip install '.[m68k]'")
+
+
+@needs_cpu
+def test_stepi_walks_the_plan_interpreter_to_the_cycles_of_the_whole_field():
+    """stepi steps the field's 68000 code from the interrupt; stepped to its RTE it has used
+    exactly the cycles and instructions --timing m68k-plan records for that field."""
+    from fir.cpu_plan import CpuPlanProgram, compile_plan
+    from vme_sim.m68k.interp import CpuPlanTiming, FieldStepper
+
+    recs = list(_rig(timing=CpuPlanTiming()).run(CpuPlanProgram("gait6"), 2))
+    d = Debugger(_rig(), FirProgram("gait6"), 2, cpu=FieldStepper(compile_plan("gait6").table))
+    d.command("stepi 2")
+    assert d.lines[0] == "68000: field 0, the field interrupt at 20.000000 ms enters the " \
+                         "plan interpreter"
+    assert re.match(r"  00110a  movem\.l D0-D7/A0-A6, -\(A7\) +128 cycles$", d.lines[1])
+    assert re.match(r"  00110e  lea \$10000\.l, A5 +12 cycles$", d.lines[2])
+    assert d.lines[3] == "next 001114  move.w $300104.l, D0"
+    d.command("regs")
+    assert " A5 00010000 " in d.lines[5] and d.lines[6].startswith("  PC 001114  SR 2200 ")
+    assert "184 cycles, 2 instructions since the interrupt" in d.lines[6]
+    d.command("stepi 100000")
+    assert d.lines[-1] == (f"68000: the handler has returned (RTE) after "
+                           f"{recs[0].cpu['cycles']} cycles, {recs[0].cpu['instructions']} "
+                           f"instructions")
+    d.command("step field")
+    d.command("stepi")
+    assert d.lines[-3] == "68000: field 1, the field interrupt at 40.000000 ms enters the " \
+                          "plan interpreter"
+    d.command("stepi 100000")
+    assert f"after {recs[1].cpu['cycles']} cycles" in d.lines[-1]
+
+
+def test_stepi_without_the_68000_is_refused_in_one_line():
+    """Without --timing m68k the monitor has no 68000 to step: one error line, and it goes on."""
+    d = _debugger(1)
+    d.command("stepi")
+    d.command("regs")
+    assert d.lines == ["error: stepi and regs need the 68000: run the monitor with "
+                       "--timing m68k"] * 2 and d.failed == 2
+
+
+@needs_cpu
+def test_debug_cli_steps_68000_instructions_from_a_batch(tmp_path, capsys):
+    """`fir-rig debug --timing m68k --batch FILE`: stepi and regs from a script; a bad count
+    is one error line and exit 1."""
+    batch = tmp_path / "b.txt"
+    batch.write_text("stepi 4\nregs\nstepi 0\nstep probe\n")
+    assert main(["debug", "--seconds", "0.1", "--plan", "gait6", "--timing", "m68k",
+                 "--batch", str(batch)]) == 1
+    out = capsys.readouterr().out.splitlines()
+    assert "(fir) stepi 4" in out and out[out.index("(fir) stepi 4") + 6].startswith("next ")
+    assert any(x.startswith("  PC ") for x in out)
+    assert "error: the instruction count must be 1..100000, got 0" in out
+    assert out[-1].startswith("field 0 #0 probe trochanter (18, 196) black")

@@ -72,7 +72,7 @@ def command(args: argparse.Namespace) -> int:
     def write(line: str) -> None:
         out.write(line + "\n")
 
-    d = Debugger(rig, program, n, write)
+    d = Debugger(rig, program, n, write, cpu=_stepper(args, program))
     interactive = lines is None and sys.stdin.isatty()
     write(f"fir-rig debug: {program.plan.name} ({program.strategy}) on {n} fields, overrun "
           f"mode {rig.overrun}; at the start of field 0" + (" ('help' lists the commands)"
@@ -81,6 +81,24 @@ def command(args: argparse.Namespace) -> int:
         return _interactive(d)
     failed = d.run(lines if lines is not None else sys.stdin, echo=True)
     return 1 if failed else 0
+
+
+def _stepper(args: argparse.Namespace, program: Any):
+    """The 68000 for ``stepi`` and ``regs``: with ``--timing m68k``, the plan interpreter."""
+    if args.timing == "m68k-plan":
+        raise UsageError("--timing m68k-plan runs a field in one go; the monitor steps "
+                         "operations: use --timing m68k (stepi then steps the plan "
+                         "interpreter's instructions)")
+    if args.timing != "m68k":
+        return None
+    from vme_sim.m68k.interp import FieldStepper
+
+    from ..cpu_plan import compile_plan
+    try:
+        table = compile_plan(program.plan).table
+    except ValueError as exc:
+        raise UsageError(f"--timing m68k: {exc}") from None
+    return FieldStepper(table, mhz=float(args.cpu_mhz), wait_states=int(args.wait_states))
 
 
 def _interactive(d: Debugger) -> int:

@@ -22,6 +22,11 @@ from the same registers one instruction at a time, exactly, to the fault
 (the routines read memory and write only their own result words, so a second
 run sees what the first saw).
 
+``machine68k`` runs one Musashi core per process: making an :class:`M68000`
+replaces the memory, boards and registers of every one made before it.
+:attr:`M68000.current` says whether an instance is still the live one; its
+users make a new one when it is not.
+
 The core is optional: ``pip install 'fir-rig[m68k]'``.  Importing this module
 without it raises ImportError with that advice.
 
@@ -122,6 +127,9 @@ class M68000:
         Cycles the VME bus timer lets pass before a bus error (1..100000).
     """
 
+    _made = 0
+    """Instances made so far in this process (the last one is the live core)."""
+
     def __init__(self, program: Program, *, wait_states: int = 0,
                  timeout_cycles: int = 128) -> None:
         if not isinstance(wait_states, int) or isinstance(wait_states, bool) or not 0 <= wait_states <= 64:
@@ -138,6 +146,8 @@ class M68000:
         self.registers_digimax = {"lut": bytearray(range(256)), "control": 0, "status": 0,
                                   "field": 0}
         self._reads = 0
+        M68000._made += 1
+        self._serial = M68000._made
         self._machine = _m68k.Machine(_m68k.CPUType.M68000, RAM.size // 1024)
         self._cpu = self._machine.cpu
         self._mem = self._machine.mem
@@ -201,6 +211,11 @@ class M68000:
             raise BusFault(addr, mode)
 
         mem.set_invalid_func(invalid)
+
+    @property
+    def current(self) -> bool:
+        """Whether this is still the process's live core (no M68000 was made after it)."""
+        return self._serial == M68000._made
 
     @property
     def ram(self):

@@ -108,6 +108,8 @@ class _Bound:
         self.loaded = (None, None)       # (memory, field data object) in the CPU's memory
 
     def port(self, host, memory, parity, field, deadline_ns, overrun, events) -> "CpuHostPort":
+        if not self.cpu.current:             # another 68000 took the core: make ours again
+            type(self).__init__(self, self.timing, host)
         return CpuHostPort(host, memory, parity, field, deadline_ns, overrun, events, self)
 
 
