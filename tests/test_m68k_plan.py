@@ -198,3 +198,18 @@ def test_plan_interpreter_reports_a_bus_error_with_its_timeout(tmp_path):
         addr = int(y.result["failed"].split()[3], 16)
         assert decode(addr) is None
         assert y.cpu["cycles"] > 500 and y.time_used_ns == y.cpu["cycles"] * 125
+
+
+@needs_cpu
+def test_the_interpreters_listing_has_cycles_for_every_instruction():
+    """The made-up field of the listing runs every instruction of plan.s at least once."""
+    from vme_sim.m68k.interp import interpreter_trace
+    from vme_sim.m68k.listing import disassemble
+    from vme_sim.m68k.programs import plan_program
+
+    prog = plan_program()
+    start = prog.entry("field_irq")
+    offsets = [off for off, _, _ in disassemble(prog) if off >= start]
+    seen = interpreter_trace()
+    assert [off for off in offsets if off not in seen] == []
+    assert seen[start] == [128]                       # MOVEM.L of 15 registers: 8 + 8 * 15

@@ -309,7 +309,7 @@ class PlanCpu:
         ram.w32(4 * (24 + IRQ_LEVEL), self.cpu.address("field_irq"))
         self.table: bytes | None = None
         self._core = self.cpu._cpu
-        self._count = [0]
+        self._seen: list[int] = []
 
     def load(self, table: bytes) -> None:
         """Put a plan's table (:func:`build_table`) into host RAM at :data:`TABLE`."""
@@ -362,11 +362,9 @@ class PlanCpu:
         core = self._core
         regs = cpu.registers_digimax
         cpu._reads = 0
-        count = self._count
-        count[0] = 0
-
-        def hook(*_):
-            count[0] += 1
+        seen = self._seen
+        seen.clear()
+        hook = seen.append          # one C call an instruction: its address noted, then counted
 
         limit = stop_cycles
         if limit is None:
@@ -393,7 +391,7 @@ class PlanCpu:
                     break
                 if res.was_trap:
                     cycles += res.cycles - _TRAP_CYCLES
-                    count[0] -= 1                   # the end trap is not the handler's
+                    seen.pop()                      # the end trap is not the handler's
                     finished = True
                     break
                 cycles += res.cycles
@@ -402,7 +400,7 @@ class PlanCpu:
         if not finished and fault is None and stop_cycles is None:
             raise ValueError(f"the plan interpreter did not return within {_RUNAWAY_FIELDS} "
                              f"field times")
-        return cycles + cpu._reads * cpu.wait_states, count[0], cpu._reads, fault, finished
+        return cycles + cpu._reads * cpu.wait_states, len(seen), cpu._reads, fault, finished
 
     def _result(self, cycles, instructions, reads, fault, finished) -> FieldRun:
         ram = self.cpu.ram
@@ -632,3 +630,34 @@ class FieldStepper:
         """Cycles so far with the wait states of the Framestore reads."""
         cpu = self._pc.cpu
         return self.cycles + cpu._reads * cpu.wait_states
+
+
+def interpreter_trace(mhz: float = 8.0) -> dict[int, list[int]]:
+    """``{offset: [cycles, ...]}`` of every instruction the plan interpreter executes on a
+    made-up odd field (for the listing): a fixed matrix of two markers over two discs, so
+    that the exclusion test, the centre and both ways out of a scan run; a matrix placed on
+    the first that excludes both; a helper; and a matrix whose anchor was not found."""
+    rr, cc = np.mgrid[0:FIELD_ROWS, 0:FIELD_COLS]
+    image = np.zeros((FIELD_ROWS, FIELD_COLS), np.uint8)
+    for r0, c0 in ((60, 100), (63, 160), (200, 200)):
+        image[(rr - r0) ** 2 + ((cc - c0) / 1.125) ** 2 <= 5.2 ** 2] = 255
+    rows, cols = np.mgrid[-12:13:6, -60:61:6]
+    order = np.argsort(np.abs(rows.ravel()) * 100 + np.abs(cols.ravel()), kind="stable")
+    pr, pc = rows.ravel()[order], cols.ravel()[order]
+    widths = tuple(int(math.floor(2 * 11.5 * math.sqrt(max(0.0, 1 - (k / 2 / 10.24) ** 2))))
+                   for k in range(21))
+    mats = [TableMatrix(-1, 60, 130, tuple(pr), tuple(pc), 2, 0, widths=widths),
+            TableMatrix(0, 41, 1, tuple(pr[:5]), tuple(pc[:5]), 1, 2),
+            TableMatrix(0, 1, 1, (-2, 0, 40), (-2, 0, 0), 1, 4, exclude_slots=(0, 1),
+                        widths=widths),
+            TableMatrix(-1, 200, 200, (0, 6), (0, 6), 1, 3, helper=True),
+            TableMatrix(4, 1, 1, (0,), (0,), 1, 4)]
+    step = FieldStepper(build_table(mats, 21, 24, 5), mhz=mhz)
+    step.start(image, 1, 2 * FIELD_NS)              # an odd field, in memory 1
+    seen: dict[int, list[int]] = {}
+    code = step._pc.cpu.address("probe")
+    while True:
+        got = step.step()
+        if got is None:
+            return seen
+        seen.setdefault(got[0] - code, []).append(got[2])
