@@ -17,9 +17,11 @@ host RAM                  0x000000    512 KiB     the memory board (vectors, cod
 Framestore-7 memory 0     0x200000    192 KiB     512 lines x 384 bytes, line-major
 Framestore-7 memory 1     0x240000    192 KiB     the same for the second memory
 Digimax-7 registers       0x300000    64 KiB      LUT (256 bytes at +0x000), control
-                                                  (+0x100: memory being written),
-                                                  status (+0x102: bit 0 vertical sync),
-                                                  field counter (+0x104)
+                                                  (+0x100: bit 0 memory select), status
+                                                  (+0x102: bit 0 vertical sync, bit 1
+                                                  the memory being written), field
+                                                  counter (+0x104: the field being
+                                                  written); see vme_sim.m68k.interp
 ========================  ==========  ==========  ======================================
 
 A Framestore byte at memory line ``l``, pixel ``c`` is at ``base + 384 * l + c``;
