@@ -213,3 +213,34 @@ def test_the_interpreters_listing_has_cycles_for_every_instruction():
     seen = interpreter_trace()
     assert [off for off in offsets if off not in seen] == []
     assert seen[start] == [128]                       # MOVEM.L of 15 registers: 8 + 8 * 15
+
+
+@needs_cpu
+def test_a_lut_the_68000_loads_is_the_one_the_digitiser_then_uses():
+    """The host loads the rig's LUT into the Digimax at boot; a LUT the 68000 writes through
+    the register during field 0's analysis makes fields 2 on (written after it) all black."""
+    from fir.program import FirProgram
+    from vme_sim import Rig
+    from vme_sim.digimax import Digimax
+    from vme_sim.m68k.timing import CpuTiming
+    from vme_sim.scene.gait import GaitScene
+
+    # lea $300000.l,a0 / move.w #255,d0 / loop: clr.b (a0)+ / dbra d0,loop / rts
+    black = bytes.fromhex("41f900300000" "303c00ff" "4218" "51c8fffc" "4e75")
+    fir = FirProgram("gait6")
+    seen = {}
+
+    def program(port, info):
+        cpu = port._cpu
+        seen[info.index] = bytes(cpu.registers_digimax["lut"])
+        if info.index == 0:
+            cpu.ram.w_block(0x3000, black)
+            assert cpu.quick(0x3000, (), cpu.register("D0")) is not None
+        return fir(port, info)
+
+    digimax = Digimax(threshold=100)
+    recs = list(Rig(GaitScene(), digimax=digimax, timing=CpuTiming()).run(program, 4))
+    assert seen[0] == digimax.lut.tobytes() and seen[1] == bytes(256)
+    found = [sum(c is not None for c in r.result["centres"].values()) for r in recs]
+    assert found[0] == found[1] == 6 and found[2] == found[3] == 0
+    assert [r.result["failed"] for r in recs] == [None] * 4

@@ -57,6 +57,8 @@ from collections import Counter
 from dataclasses import dataclass, field, fields as dc_fields
 from typing import Any, Callable, Iterator
 
+import numpy as np
+
 from .camera import Camera
 from .clock import Clock
 from .costs import CostTable
@@ -449,16 +451,29 @@ class Rig:
         truths: dict[int, dict] = {}
         flipped: dict[int, int] = {}
 
+        luts = {bytes(digimax.lut): digimax}     # the digitiser for each table the CPU loaded
+
+        def digitiser() -> Digimax:
+            """The Digimax with the LUT its register holds now (the 68000 timings' CPU)."""
+            reg = getattr(bound, "lut_register", None)
+            if reg is None:
+                return digimax
+            key = bytes(reg)
+            d = luts.get(key)
+            if d is None:
+                d = luts[key] = Digimax(lut=np.frombuffer(key, np.uint8))
+            return d
+
         def source(k: int):
             arrival = faults.arrival(k) if faults.any else "ok"
             if arrival == "ok":
                 a = camera.render(scene, k, seed)
                 if k < fields:
                     truths[k] = a.truth
-                data = digimax.digitise(a)
+                data = digitiser().digitise(a)
             elif arrival == "black":         # the sync came, the picture did not
                 data = field_image()
-                data.fill(int(digimax.convert(0.0)))
+                data.fill(int(digitiser().convert(0.0)))
             else:                            # "hold", "vsync": nothing is written
                 return None
             n = faults.flip(k, data) if faults.bitflip_rate else 0
@@ -483,6 +498,9 @@ class Rig:
         clock = Clock()
         fs = Framestore(source)
         host = Host(fs, clock, self.costs, faults, self.timing)
+        bound = host._timing                 # the 68000 timings: the host loads the LUT at boot
+        if getattr(bound, "lut_register", None) is not None:
+            bound.lut_register[:] = digimax.lut.tobytes()
         timed = self.timing is not None
         mode = self.overrun
         k = 0

@@ -458,7 +458,9 @@ class _PlanBound(_Bound):
 
     def port(self, host, memory, parity, field, deadline_ns, overrun, events) -> "PlanHostPort":
         if not self.cpu.current:             # another 68000 took the core: make ours again
+            lut = bytes(self.lut_register)
             type(self).__init__(self, self.timing, host)
+            self.lut_register[:] = lut
         return PlanHostPort(host, memory, parity, field, deadline_ns, overrun, events, self)
 
 

@@ -107,9 +107,16 @@ class _Bound:
         self.model = instruction_model(self.cpu)
         self.loaded = (None, None)       # (memory, field data object) in the CPU's memory
 
+    @property
+    def lut_register(self) -> bytearray:
+        """The Digimax-7's LUT as the CPU's bus holds it (the rig digitises with it)."""
+        return self.cpu.registers_digimax["lut"]
+
     def port(self, host, memory, parity, field, deadline_ns, overrun, events) -> "CpuHostPort":
         if not self.cpu.current:             # another 68000 took the core: make ours again
+            lut = bytes(self.lut_register)
             type(self).__init__(self, self.timing, host)
+            self.lut_register[:] = lut
         return CpuHostPort(host, memory, parity, field, deadline_ns, overrun, events, self)
 
 
