@@ -53,7 +53,7 @@ Times are emulated times in ms from the start of the run, printed to the
 ns; points are (row, col) in field lines and pixels.
 
 The 68000.  Given a ``cpu`` (the command line gives one with ``--timing m68k``:
-a :class:`vme_sim.m68k.interp.FieldStepper` of the plan compiled by
+a :class:`vme_sim.m68k.stepper.FieldStepper` of the plan compiled by
 :func:`fir.cpu_plan.compile_plan`), ``stepi`` runs the field under the cursor
 as the 68000 plan interpreter runs it -- the field as the Digimax stored it in
 its memory, the field interrupt raised when its analysis starts -- one

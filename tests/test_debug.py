@@ -224,7 +224,8 @@ def test_stepi_walks_the_plan_interpreter_to_the_cycles_of_the_whole_field():
     """stepi steps the field's 68000 code from the interrupt; stepped to its RTE it has used
     exactly the cycles and instructions --timing m68k-plan records for that field."""
     from fir.cpu_plan import CpuPlanProgram, compile_plan
-    from vme_sim.m68k.interp import CpuPlanTiming, FieldStepper
+    from vme_sim.m68k.interp import CpuPlanTiming
+    from vme_sim.m68k.stepper import FieldStepper
 
     recs = list(_rig(timing=CpuPlanTiming()).run(CpuPlanProgram("gait6"), 2))
     d = Debugger(_rig(), FirProgram("gait6"), 2, cpu=FieldStepper(compile_plan("gait6").table))

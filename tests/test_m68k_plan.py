@@ -203,7 +203,7 @@ def test_plan_interpreter_reports_a_bus_error_with_its_timeout(tmp_path):
 @needs_cpu
 def test_the_interpreters_listing_has_cycles_for_every_instruction():
     """The made-up field of the listing runs every instruction of plan.s at least once."""
-    from vme_sim.m68k.interp import interpreter_trace
+    from vme_sim.m68k.stepper import interpreter_trace
     from vme_sim.m68k.listing import disassemble
     from vme_sim.m68k.programs import plan_program
 

@@ -91,7 +91,7 @@ def _stepper(args: argparse.Namespace, program: Any):
                          "interpreter's instructions)")
     if args.timing != "m68k":
         return None
-    from vme_sim.m68k.interp import FieldStepper
+    from vme_sim.m68k.stepper import FieldStepper
 
     from ..cpu_plan import compile_plan
     try:

@@ -4,7 +4,7 @@ The instructions come from the emulated CPU's disassembler (Musashi), read from
 the committed machine code; the cycles are those the emulated CPU counted for
 each instruction while :func:`vme_sim.m68k.derive.derive` ran the routines,
 and for the plan interpreter while it analysed a made-up field
-(:func:`vme_sim.m68k.interp.interpreter_trace`) (a range where the
+(:func:`vme_sim.m68k.stepper.interpreter_trace`) (a range where the
 instruction's time depends on its operands or on whether a branch was taken;
 blank where the measurement never executed it).
 """
@@ -37,7 +37,7 @@ def listing(program: Program, mhz: float = 8.0) -> str:
     seen: dict[int, list[int]] = {}
     derive(mhz, 0, program, trace=seen)
     if "field_irq" in program.entries:          # the plan interpreter: step it over a field
-        from .interp import interpreter_trace
+        from .stepper import interpreter_trace
         for off, cyc in interpreter_trace(mhz).items():
             seen.setdefault(off, []).extend(cyc)
     names = {off: name for name, off in program.entries.items()}
