@@ -244,3 +244,33 @@ def test_a_lut_the_68000_loads_is_the_one_the_digitiser_then_uses():
     found = [sum(c is not None for c in r.result["centres"].values()) for r in recs]
     assert found[0] == found[1] == 6 and found[2] == found[3] == 0
     assert [r.result["failed"] for r in recs] == [None] * 4
+
+
+@needs_cpu
+def test_the_ping_pong_follows_the_memory_the_68000_selects():
+    """A program that writes memory select = 1 in every field's analysis gets fields 2 on in
+    memory 1 (field 1 was already being written), analysed there with the cost table's
+    centres; one that never selects keeps the alternation."""
+    from fir.program import FirProgram
+    from vme_sim import Rig
+    from vme_sim.m68k.timing import CpuTiming
+    from vme_sim.scene.gait import GaitScene
+
+    select1 = bytes.fromhex("33fc00010030" "0100" "4e75")    # move.w #1,$300100.l / rts
+    fir = FirProgram("gait6")
+
+    def program(port, info):
+        cpu = port._cpu
+        cpu.ram.w_block(0x3000, select1)
+        assert cpu.quick(0x3000, (), cpu.register("D0")) is not None
+        return fir(port, info)
+
+    scene = GaitScene()
+    ref = list(Rig(scene).run(FirProgram("gait6"), 6))
+    sel = list(Rig(scene, timing=CpuTiming()).run(program, 6))
+    alt = list(Rig(scene, timing=CpuTiming()).run(FirProgram("gait6"), 6))
+    assert [r.memory for r in sel] == [0, 1, 1, 1, 1, 1]
+    assert [r.memory for r in alt] == [0, 1, 0, 1, 0, 1] == [r.memory for r in ref]
+    for a, b, c in zip(ref, sel, alt):
+        assert a.result["centres"] == b.result["centres"] == c.result["centres"]
+        assert b.torn_reads == 0 and b.result["failed"] is None

@@ -29,6 +29,14 @@ dropout or a loss of vertical sync, :mod:`vme_sim.faults`): nothing is
 written, the memory keeps the field it held, and :meth:`held` -- the
 field counter a program can read -- does not advance.
 
+Memory select.  Field ``k`` goes to memory ``k % 2`` unless the framestore is
+made with ``memory_of``: a callable that names the memory of each field as it
+is written, in order (the Digimax-7's memory-select register, driven by the
+68000, :mod:`vme_sim.rig`).  A memory then holds fields of both parities, each
+on its own lines; :meth:`memory` says where field ``k`` went.  Since a field's
+memory is known only once it is written, the framestore then assumes that any
+field not written yet may land in either memory, and renders every field.
+
 Reads outside the memory raise :class:`vme_sim.errors.BusError` naming the
 address.
 
@@ -129,10 +137,15 @@ class Framestore:
         Fields the source gave no pixels for (they never arrived).
     """
 
-    def __init__(self, source: Callable[[int], np.ndarray] | None = None) -> None:
+    def __init__(self, source: Callable[[int], np.ndarray] | None = None,
+                 memory_of: Callable[[int], int] | None = None) -> None:
         if source is not None and not callable(source):
             raise TypeError(f"source must be callable (k -> field), got {source!r}")
+        if memory_of is not None and not callable(memory_of):
+            raise TypeError(f"memory_of must be callable (k -> 0 or 1), got {memory_of!r}")
         self._source = source
+        self._memory_of = memory_of
+        self._memories: dict[int, int] = {}      # field -> memory, with memory_of
         self._mem: list[list[_Version]] = [[] for _ in range(MEMORIES)]
         self._horizon = [0] * MEMORIES
         self._floor = 0
@@ -148,8 +161,9 @@ class Framestore:
         """Index of the next field to be written."""
         return self._next
 
-    def write(self, k: int, field: np.ndarray) -> None:
-        """Write field ``k`` into memory ``k % 2``; it appears line by line in video time.
+    def write(self, k: int, field: np.ndarray, memory: int | None = None) -> None:
+        """Write field ``k`` into memory ``k % 2`` (or ``memory``); it appears line by line in
+        video time.
 
         Fields must be written in increasing order.  The array is kept, not
         copied: do not change it afterwards.
@@ -159,7 +173,11 @@ class Framestore:
         k : int
             Field index, >= the next field expected.
         field : ndarray of uint8, shape (FIELD_ROWS, FIELD_COLS)
+        memory : int, optional
+            0 or 1 (default ``k % 2``).
         """
+        if memory is not None and (memory not in (0, 1) or isinstance(memory, bool)):
+            raise ValueError(f"memory must be 0 or 1, got {memory!r}")
         if isinstance(k, bool) or not isinstance(k, (int, np.integer)) or k < self._next:
             raise ValueError(f"k must be a field index >= {self._next} (fields are written in "
                              f"order), got {k!r}")
@@ -169,16 +187,36 @@ class Framestore:
                              f"{getattr(field, 'dtype', type(field).__name__)} "
                              f"{getattr(field, 'shape', '')}")
         k = int(k)
-        mem = self._mem[k & 1]
+        m = k & 1 if memory is None else int(memory)
+        mem = self._mem[m]
         mem.append(_Version(k, field))
-        # drop versions that no read from the floor on can see (the next one is complete);
-        # before the first read, keep at most _MAX_HISTORY (reads that old are then refused)
-        while len(mem) > _HISTORY and (mem[1].done_ns <= self._floor
-                                       or (self._floor == 0 and len(mem) > _MAX_HISTORY)):
-            self._horizon[k & 1] = max(self._horizon[k & 1], mem[1].done_ns)
-            del mem[0]
+        # drop versions that no read from the floor on can see (a later one of the same
+        # parity is complete); before the first read, keep at most _MAX_HISTORY (reads
+        # that old are then refused)
+        i = 0
+        while len(mem) > _HISTORY and i < len(mem) - 1:
+            later = next((v for v in mem[i + 1:] if v.parity == mem[i].parity), None)
+            if later is not None and (later.done_ns <= self._floor
+                                      or (self._floor == 0 and len(mem) > _MAX_HISTORY)):
+                self._horizon[m] = max(self._horizon[m], later.done_ns)
+                del mem[i]
+            elif later is mem[i + 1]:
+                break            # one parity: later versions are complete later still
+            else:
+                i += 1
         self._next = k + 1
         self.rendered += 1
+
+    def memory(self, k: int) -> int:
+        """The memory field ``k`` was written to (``k % 2`` without ``memory_of``)."""
+        if self._memory_of is None:
+            return int(k) & 1
+        self.ensure(field_start_ns(k))
+        try:
+            return self._memories[int(k)]
+        except KeyError:
+            raise ValueError(f"field {k} has not been written (or is too old to be "
+                             f"known)") from None
 
     def ensure(self, t_hi_ns: int, t_lo_ns: int | None = None) -> None:
         """Write, from the source, every field that has started by ``t_hi_ns``.
@@ -196,6 +234,19 @@ class Framestore:
             return
         while field_start_ns(self._next) <= t_hi_ns:
             k = self._next
+            if self._memory_of is not None:      # memories chosen as the fields come
+                m = self._memory_of(k)
+                if m not in (0, 1):
+                    raise ValueError(f"memory_of({k}) must be 0 or 1, got {m!r}")
+                self._memories[k] = m
+                self._memories.pop(k - 64, None)
+                data = src(k)
+                if data is None:
+                    self._next = k + 1
+                    self.missed += 1
+                else:
+                    self.write(k, data, m)
+                continue
             if (t_lo_ns is not None and field_start_ns(k + 2) <= t_hi_ns
                     and row_written_ns(k + 2, FIELD_ROWS - 1) <= t_lo_ns):
                 m = k & 1
@@ -253,7 +304,8 @@ class Framestore:
             self._check_time(memory, t_lo_ns)
         # the first field not written yet that would land in these lines
         j = self._next + ((parity - self._next) & 1)
-        until = j * FIELD_NS + _ROW0_NS if j % MEMORIES == memory else _NEVER
+        until = (j * FIELD_NS + _ROW0_NS if j % MEMORIES == memory or self._memory_of is not None
+                 else _NEVER)
         for v in reversed(self._mem[memory]):
             if v.parity != parity:
                 continue

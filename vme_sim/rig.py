@@ -37,6 +37,20 @@ a program that compares it with ``index`` notices a field that never came.
 What was injected into each field is recorded in :attr:`FieldRecord.faults`,
 as the truth of the markers is, for scoring.
 
+Memory select (the 68000 timings)
+---------------------------------
+With a 68000 timing (:mod:`vme_sim.m68k.timing`) the ping-pong follows the
+Digimax-7's memory-select register: a field goes to the memory the 68000 last
+wrote there (control bit 0) since the field before it started, else to the
+other memory than the field before (the alternation above, which a program
+that never selects keeps).  The field's analysis reads the memory it went
+to; its deadline stays the policy's, ``field_start_ns(k + 2)``.
+
+The LUT the digitiser uses is the register's as well: the host loads the
+rig's table into it at boot, and each field is digitised with the table the
+register holds when the field starts (in mode ``"late"``, at the first read
+after the field's start).
+
 A *program* is any callable ``program(port, info) -> dict``: ``port`` is a
 :class:`vme_sim.host.HostPort` (a :class:`fir.port.PixelPort`), ``info`` a
 :class:`FieldInfo`, and the JSON-serialisable dict it returns is kept in the
@@ -89,7 +103,7 @@ class FieldInfo:
     parity : int
         ``k & 1`` (field row ``r`` is frame line ``2*r + parity``).
     memory : int
-        ``k % 2``, the memory holding it.
+        The memory holding it: ``k % 2``, or the one the 68000 selected.
     start_ns : int
         When the field started to be written.
     analysis_start_ns : int
@@ -495,8 +509,20 @@ class Rig:
                 out["bus_timeout"] = port.bus_timeouts
             return out
 
+        last = []                            # the memory of the field written before
+
+        def memory_of(k: int) -> int:
+            """The memory-select register as the 68000 left it, else the alternation."""
+            regs = getattr(getattr(bound, "cpu", None), "registers_digimax", None)
+            if regs is not None and regs.pop("selected", False):
+                m = regs["control"] & 1
+            else:
+                m = k & 1 if not last else 1 - last[0]
+            last[:] = [m]
+            return m
+
         clock = Clock()
-        fs = Framestore(source)
+        fs = Framestore(source, memory_of if self.timing is not None else None)
         host = Host(fs, clock, self.costs, faults, self.timing)
         bound = host._timing                 # the 68000 timings: the host loads the LUT at boot
         if getattr(bound, "lut_register", None) is not None:
@@ -509,9 +535,10 @@ class Rig:
             deadline = field_start_ns(k + 2)
             clock.advance_to(field_start_ns(k + 1))
             a_start = clock.now_ns
-            held = fs.held(k % 2, k & 1, a_start)
-            info = FieldInfo(k, k & 1, k % 2, start, a_start, deadline, held)
-            port = host.port(k % 2, k & 1, k, deadline, mode, events)
+            mem = fs.memory(k)
+            held = fs.held(mem, k & 1, a_start)
+            info = FieldInfo(k, k & 1, mem, start, a_start, deadline, held)
+            port = host.port(mem, k & 1, k, deadline, mode, events)
             error = None
             try:
                 result = program(port, info)
@@ -531,7 +558,7 @@ class Rig:
             for old in [j for j in truths if j < k]:
                 del truths[old]
             yield FieldRecord(
-                field=k, parity=k & 1, memory=k % 2, start_ns=start, analysis_start_ns=a_start,
+                field=k, parity=k & 1, memory=mem, start_ns=start, analysis_start_ns=a_start,
                 analysis_end_ns=end, deadline_ns=deadline, time_used_ns=end - a_start,
                 probes=counts.get("probe", 0), reads=port.reads, centres=counts.get("centre", 0),
                 counts=counts, overrun=bool(port.deadline_hit or end > deadline), skipped=False,
@@ -547,7 +574,7 @@ class Rig:
                     truth = truths.pop(k, None) or camera.truth(scene, k)
                     s = field_start_ns(k)
                     yield FieldRecord(
-                        field=k, parity=k & 1, memory=k % 2, start_ns=s,
+                        field=k, parity=k & 1, memory=fs.memory(k), start_ns=s,
                         analysis_start_ns=field_start_ns(k + 1),
                         analysis_end_ns=field_start_ns(k + 1),
                         deadline_ns=field_start_ns(k + 2), time_used_ns=0, probes=0, reads=0,

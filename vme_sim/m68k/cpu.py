@@ -202,6 +202,7 @@ class M68000:
                 d["lut"][off] = value & 0xFF
             elif off & ~1 == 0x100:
                 d["control"] = value & 1
+                d["selected"] = True           # memory select: the rig takes it at a field
 
         for width in (0, 1, 2):
             mem.set_special_range_read_func(DIGIMAX.base, width, dm_read)

@@ -279,17 +279,17 @@ class FieldRun:
     current: int
 
 
-def video_registers(t_ns: int) -> tuple[int, int, int]:
+def video_registers(t_ns: int, memory_of=None) -> tuple[int, int, int]:
     """``(status, field counter, ns to the next video event)`` of the Digimax-7 at ``t_ns``.
 
     Status bit 0: vertical sync (the field's first :data:`BLANKING_NS`); bit 1: the
-    memory being written (``field & 1``, the rig's alternation).  The field counter
-    is the field being written, modulo 2**16.
+    memory being written (``memory_of(field)``; default ``field & 1``, the alternation).
+    The field counter is the field being written, modulo 2**16.
     """
     k = t_ns // FIELD_NS
     into = t_ns - field_start_ns(k)
     vsync = into < BLANKING_NS
-    status = (1 if vsync else 0) | ((k & 1) << 1)
+    status = (1 if vsync else 0) | ((k & 1 if memory_of is None else memory_of(k)) << 1)
     nxt = (BLANKING_NS if vsync else FIELD_NS) - into
     return status, k & 0xFFFF, nxt
 
@@ -342,22 +342,24 @@ class PlanCpu:
         core.w_pc(ram.r32(4 * (24 + level)))
         return IRQ_CYCLES
 
-    def run_field(self, start_ns: int, mhz: float, stop_cycles: int | None) -> FieldRun:
+    def run_field(self, start_ns: int, mhz: float, stop_cycles: int | None,
+                  memory_of=None) -> FieldRun:
         """Raise the field interrupt at ``start_ns`` and run the handler to its ``RTE``.
 
         ``stop_cycles``: stop it there (the deadline), or None to let it run (at most
         :data:`_RUNAWAY_FIELDS` field times, then ValueError).  The Digimax registers
-        follow the video from ``start_ns`` on, at ``mhz``.
+        follow the video from ``start_ns`` on, at ``mhz``; ``memory_of(k)`` is the
+        memory field ``k`` is written to (default ``k & 1``).
         """
         self.idle()
-        run = self._run(start_ns, mhz, stop_cycles, stepped=False)
+        run = self._run(start_ns, mhz, stop_cycles, False, memory_of)
         if run[3] is not None:
             self.idle()
-            run = self._run(start_ns, mhz, stop_cycles, stepped=True)
+            run = self._run(start_ns, mhz, stop_cycles, True, memory_of)
         self.idle()
         return self._result(*run)
 
-    def _run(self, start_ns, mhz, stop_cycles, stepped):
+    def _run(self, start_ns, mhz, stop_cycles, stepped, memory_of):
         cpu = self.cpu
         core = self._core
         regs = cpu.registers_digimax
@@ -378,7 +380,7 @@ class PlanCpu:
             while cycles + cpu._reads * wait < limit:
                 total = cycles + cpu._reads * wait
                 t = start_ns + math.floor(total * 1000 / mhz)
-                status, counter, to_next = video_registers(t)
+                status, counter, to_next = video_registers(t, memory_of)
                 regs["status"], regs["field"] = status, counter
                 slice_ = 1 if stepped else min(limit, math.ceil(
                     (t + to_next - start_ns) * mhz / 1000)) - total
@@ -487,7 +489,7 @@ class PlanHostPort(CpuHostPort):
         stop = None
         if self._abandon:
             stop = max(0, math.floor((self.deadline_ns - start) * mhz / 1000))
-        run = pc.run_field(start, mhz, stop)
+        run = pc.run_field(start, mhz, stop, self._fs.memory)
         self.cycles += run.cycles
         self.instructions += run.instructions
         for op, n in run.counts.items():
