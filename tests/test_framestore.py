@@ -140,3 +140,23 @@ def test_history_is_bounded_without_reads(field_of):
     assert fs.read(0, [0], [0], field_start_ns(100)).tolist() == [99]
     with pytest.raises(ValueError, match="history"):
         fs.read(0, [0], [0], field_start_ns(3))
+
+
+def test_a_chosen_memory_holds_both_parities_each_on_its_lines(field_of):
+    """With memory_of every field goes where it names; a memory holding both parities shows
+    each field on its own lines, keeps each parity's history apart, and says where field k
+    went."""
+    fs = Framestore(field_of, memory_of=lambda k: 0 if k < 20 else 1)
+    t = field_start_ns(21) + 1
+    assert fs.memory(19) == 0 and fs.memory(20) == 1
+    snap = fs.snapshot(0, t)
+    assert (snap[0::2] == 19).all() and (snap[1::2] == 20).all()      # fields 18 and 19
+    assert fs.held(0, 0, t) == 18 and fs.held(0, 1, t) == 19 and fs.held(1, 0, t) == 20
+    assert len(fs.fields_in(0)) <= 16 and {f & 1 for f in fs.fields_in(0)} == {0, 1}
+    data, field, until = fs.stable(0, 1, t, t)
+    # field 23, the next odd one not written, could land here: its memory is not known yet
+    assert field == 19 and (data == 20).all() and until == row_written_ns(23, 0)
+    with pytest.raises(TypeError, match="memory_of"):
+        Framestore(memory_of=3)
+    with pytest.raises(ValueError, match="memory"):
+        Framestore().write(0, field_of(0), memory=2)
