@@ -12,7 +12,7 @@ find).  Nothing is kept per field except the first 100 failed fields.
 
 A field *fails* for one reason, the first of :data:`REASONS` that applies
 (:func:`field_reason`): the program's own failure (a field that never
-arrived, the deadline, a bus timeout, a bus error), else a marker of the
+arrived, the deadline, the race, a bus timeout, a bus error), else a marker of the
 truth that was hidden and not found, a visible marker not found, or a
 marker reported in another's place (or while hidden).  Failed fields are
 counted by reason.
@@ -26,15 +26,16 @@ __all__ = ["MarkerAccuracy", "REASONS", "field_reason", "is_wrong", "failure_kin
 
 _MAX_FAILED = 100
 
-REASONS: tuple[str, ...] = ("stale field", "deadline", "bus timeout", "bus error",
+REASONS: tuple[str, ...] = ("stale field", "deadline", "race", "bus timeout", "bus error",
                             "marker hidden", "marker missed", "marker wrong")
 """Why a field failed, in order of precedence (see :func:`field_reason`)."""
 
 
 def failure_kind(failed: str) -> str:
-    """The reason (one of the first four :data:`REASONS`) of a program's ``failed`` text.
+    """The reason (one of the first five :data:`REASONS`) of a program's ``failed`` text.
 
-    ``"stale field: ..."`` (a field that never arrived), ``"deadline"``,
+    ``"stale field: ..."`` (a field that never arrived), ``"deadline"``, ``"race: ..."``
+    (a read of a row the next field had overwritten),
     ``"bus error: bus timeout ..."`` (an access the bus timer ended) and any
     other bus error; an unknown text is returned as it is.
     """
@@ -43,6 +44,8 @@ def failure_kind(failed: str) -> str:
         return "stale field"
     if text.startswith("deadline"):
         return "deadline"
+    if text.startswith("race"):
+        return "race"
     if text.startswith("bus error"):
         return "bus timeout" if "bus timeout" in text else "bus error"
     return text

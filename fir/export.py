@@ -76,8 +76,10 @@ CENTRE_FORMATS: tuple[str, ...] = ("csv", "trc", "c3d")
 """File suffixes :func:`write_centres` knows."""
 
 MARKER_REASONS: tuple[str, ...] = ("", "skipped", "stale field", "deadline", "bus timeout",
-                                   "bus error", "marker hidden", "marker missed", "marker wrong")
-"""A marker's reason in a field; its index is its C3D code (0: found right)."""
+                                   "bus error", "marker hidden", "marker missed", "marker wrong",
+                                   "race")
+"""A marker's reason in a field; its index is its C3D code (0: found right; later reasons are
+added at the end, so a code keeps its meaning)."""
 
 
 @dataclass(frozen=True)

@@ -69,7 +69,7 @@ class FieldResult:
     centres : dict
         ``{marker: (row, col) or None}`` for every marker, helpers included.
     failed : str or None
-        ``"bus error: ..."`` or ``"deadline"`` when the field was abandoned.
+        ``"bus error: ..."``, ``"deadline"`` or ``"race: ..."`` when the field was abandoned.
     markers : dict
         ``{marker: {"probes": n, "reads": n}}`` per marker.
     """
@@ -80,9 +80,12 @@ class FieldResult:
 
 
 def failure_reason(exc: BaseException) -> str:
-    """The ``failed`` text for a port error: ``"deadline"`` or ``"bus error: <message>"``."""
+    """The ``failed`` text for a port error: ``"deadline"``, ``"race: <message>"`` (a read of
+    a row the next field had overwritten, which says which read, row and time) or ``"bus
+    error: <message>"``."""
     if isinstance(exc, TimeoutError):
-        return "deadline"
+        text = str(exc)
+        return text if text.startswith("race") else "deadline"
     text = str(exc)
     return text if text.lower().startswith("bus error") else f"bus error: {text}"
 

@@ -8,17 +8,17 @@ from .camera import AnalogField, Camera, FrameTransfer, Interline, Shutter, Stro
 from .clock import Clock
 from .costs import OPERATIONS, PAPER_COSTS, CostTable
 from .digimax import Digimax, load_lut, threshold_lut
-from .errors import BusError, FieldDeadline, VmeSimError
+from .errors import BusError, FieldDeadline, RaceLost, VmeSimError
 from .faults import FAULT_KINDS, FAULT_PARAMS, NO_FAULTS, Faults
 from .framestore import Framestore
-from .host import OVERRUN_MODES, Host, HostPort
+from .host import DEADLINE_MODES, OVERRUN_MODES, Host, HostPort
 from .log import LogError, LogWriter, read_log
 from .programs import GridProgram
 from .replay import Replay, replay
 from .rig import FieldInfo, FieldRecord, Rig, RunSummary
 
 __all__ = ["Clock", "CostTable", "OPERATIONS", "PAPER_COSTS", "BusError", "FieldDeadline",
-           "VmeSimError",
+           "RaceLost", "VmeSimError", "DEADLINE_MODES",
            "Camera", "Interline", "FrameTransfer", "Shutter", "Strobe", "AnalogField",
            "max_strobe_hz", "Digimax", "threshold_lut", "load_lut", "Framestore", "Host",
            "HostPort", "OVERRUN_MODES", "Rig", "FieldInfo", "FieldRecord", "RunSummary",

@@ -297,19 +297,57 @@ class Framestore:
         st = self.stable(memory, parity, t0_ns, t_hi)
         if st is not None:
             return st[0][rows, cols], st[1]
-        times = t0_ns + step_ns * np.arange(n, dtype=np.int64) if step_ns else None
+        times = t0_ns + step_ns * np.arange(n, dtype=np.int64) if step_ns else t0_ns
+        seen = self._shown(memory, parity, rows, times)
         vals = np.zeros(n, np.uint8)
-        seen = np.full(n, -1, np.int64)
-        row_t = rows.astype(np.int64) * LINE_NS
         for v in self._mem[memory]:
-            if v.parity != parity:
-                continue
-            when = row_t + v.row0_ns
-            m = (when <= times) if times is not None else (when <= t0_ns)
-            if m.any():
-                vals[m] = v.data[rows[m], cols[m]]
-                seen[m] = v.field
+            if v.parity == parity:
+                m = seen == v.field
+                if m.any():
+                    vals[m] = v.data[rows[m], cols[m]]
         return vals, seen
+
+    def _shown(self, memory: int, parity: int, rows, times) -> np.ndarray:
+        """:meth:`shown` of fields already written (no source, no check)."""
+        rows = np.asarray(rows, dtype=np.int64)
+        seen = np.full(rows.shape, -1, np.int64)
+        row_t = rows * LINE_NS
+        for v in self._mem[memory]:          # oldest first: a newer field's rows win
+            if v.parity == parity:
+                seen[row_t + v.row0_ns <= times] = v.field
+        return seen
+
+    def shown(self, memory: int, parity: int, rows, times) -> np.ndarray:
+        """The field each of field rows ``rows`` of ``memory`` shows at ``times`` (-1: blank).
+
+        The one answer to "which field does this row show at time t": row ``r``
+        of field ``k`` is in memory from :func:`vme_sim.video.row_written_ns`
+        ``(k, r)`` on, until a newer field of the same lines writes that row.
+        Every read of the host asks it (through :meth:`read_rows` and
+        :meth:`stable`, which answers it for a whole field at once), and so
+        do the race deadline and the 68000's per-cycle reads.
+
+        Parameters
+        ----------
+        memory, parity : int
+            The memory, and the parity of its lines (field row ``r`` is frame
+            line ``2*r + parity``).
+        rows : array_like of int, shape (n,)
+            Field rows, 0..FIELD_ROWS-1.
+        times : int or array_like of int, shape (n,)
+            Time of each read (ns).
+
+        Returns
+        -------
+        ndarray of int64, shape (n,)
+        """
+        if memory not in (0, 1) or parity not in (0, 1):
+            raise ValueError(f"memory and parity must be 0 or 1, got {memory!r}, {parity!r}")
+        t = np.asarray(times, dtype=np.int64)
+        if t.size:
+            self.ensure(int(t.max()), int(t.min()))
+            self._check_time(memory, int(t.min()))
+        return self._shown(memory, parity, rows, t)
 
     def read(self, memory: int, lines, cols, t_ns) -> np.ndarray:
         """Checked read of frame ``lines`` and pixels ``cols`` of ``memory`` at ``t_ns``.

@@ -42,6 +42,19 @@ the field's deadline stops at the deadline and raises
 :class:`vme_sim.errors.FieldDeadline` (a scan reads only the points that
 fit); in modes ``"late"`` and ``"skip"`` the port lets time run past it.
 
+The race deadline.  With a host made with ``deadline="race"``, a port in mode
+``"abandon"`` has no deadline in time: it stops at the first read that shows
+a newer field than ``field`` (a row the next field of the memory has already
+overwritten), with :class:`vme_sim.errors.RaceLost` (a FieldDeadline), after
+charging the reads before it; the clock stands at that read's time.  Which
+field a row shows at a time is one question, answered by
+:meth:`Framestore.shown` (and :meth:`Framestore.stable` for a whole field):
+the fast verbs and bursts run only on a memory that holds ``field`` or an
+older one (a stable memory showing a newer field counts as not stable), so
+every read that could lose the race goes through :meth:`HostPort._account`,
+which decides it.  In modes ``"late"`` and ``"skip"`` the port is the
+policy's: such reads count as torn.
+
 Bus timeouts (:mod:`vme_sim.faults`).  With a host made with faults whose
 ``bus_timeout_rate`` is above zero, the accesses of a field that time out
 are drawn for its port (:class:`vme_sim.faults.AccessTimeouts`, numbered by
@@ -65,15 +78,19 @@ import numpy as np
 
 from .clock import Clock
 from .costs import OPERATIONS, CostTable
-from .errors import BusError, FieldDeadline
+from .errors import BusError, FieldDeadline, RaceLost
 from .faults import Faults
 from .framestore import Framestore, image_bytes
 from .video import FIELD_COLS, FIELD_ROWS, MEMORY_LINES
 
-__all__ = ["Host", "HostPort", "OVERRUN_MODES"]
+__all__ = ["Host", "HostPort", "OVERRUN_MODES", "DEADLINE_MODES"]
 
 OVERRUN_MODES: tuple[str, ...] = ("abandon", "late", "skip")
 """What happens when an analysis needs more than its field time; see :mod:`vme_sim.rig`."""
+DEADLINE_MODES: tuple[str, ...] = ("policy", "race")
+"""Where a field's analysis time ends: at the start of the next field of its memory
+(``"policy"``) or at the first read of a row that field has overwritten (``"race"``);
+see :mod:`vme_sim.rig`."""
 
 _H = FIELD_ROWS
 _W = FIELD_COLS
@@ -196,11 +213,15 @@ class Host:
         returning one with ``port(host, memory, parity, field, deadline_ns,
         overrun, events)`` (:class:`vme_sim.m68k.timing.CpuTiming`: the 68000's
         cycles).  Default: every operation charged from ``costs``.
+    deadline : {"policy", "race"}
+        Where an analysis in overrun mode ``"abandon"`` stops: at its port's
+        ``deadline_ns`` (``"policy"``, the default) or at its first read of a
+        row a newer field has overwritten (``"race"``; see the module).
     """
 
     def __init__(self, framestore: Framestore, clock: Clock | None = None,
                  costs: CostTable | None = None, faults: Faults | None = None,
-                 timing=None) -> None:
+                 timing=None, deadline: str = "policy") -> None:
         if not isinstance(framestore, Framestore):
             raise TypeError(f"framestore must be a Framestore, got {framestore!r}")
         if clock is not None and not isinstance(clock, Clock):
@@ -209,6 +230,10 @@ class Host:
             raise TypeError(f"costs must be a CostTable, got {costs!r}")
         if faults is not None and not isinstance(faults, Faults):
             raise TypeError(f"faults must be a Faults, got {faults!r}")
+        if deadline not in DEADLINE_MODES:
+            raise ValueError(f"deadline must be one of {', '.join(DEADLINE_MODES)}, "
+                             f"got {deadline!r}")
+        self._deadline = deadline
         self._faults = faults if faults is not None and faults.bus_timeout_rate else None
         self._fs = framestore
         self._clock = clock if clock is not None else Clock()
@@ -225,6 +250,11 @@ class Host:
     def costs(self) -> CostTable:
         """The host's cost table."""
         return self._costs
+
+    @property
+    def deadline(self) -> str:
+        """``"policy"`` or ``"race"``: where an abandoned analysis stops."""
+        return self._deadline
 
     @property
     def framestore(self) -> Framestore:
@@ -296,7 +326,10 @@ class HostPort:
     torn_reads : int
         Pixels read that showed a newer field than ``field``.
     deadline_hit : bool
-        True once a charge was stopped at the deadline (mode ``"abandon"``).
+        True once a charge was stopped at the deadline (mode ``"abandon"``),
+        or a read lost the race (deadline ``"race"``).
+    race_lost : RaceLost or None
+        The read that lost the race (deadline ``"race"``, mode ``"abandon"``).
     bus_timeouts : int
         Accesses that timed out (injected faults).
     start_ns : int
@@ -306,14 +339,17 @@ class HostPort:
     __slots__ = ("_fs", "_clock", "_cost", "_abandon", "_events", "_c_data", "_c_seen",
                  "_c_from", "_c_until", "_c_buf", "_pixel_ns", "_snap", "memory", "parity", "field",
                  "deadline_ns", "overrun", "counts", "reads", "torn_reads", "deadline_hit",
-                 "start_ns", "_berr", "_berr_at", "bus_timeouts")
+                 "start_ns", "_berr", "_berr_at", "bus_timeouts", "_race", "race_lost")
 
     def __init__(self, host: Host, memory: int, parity: int, field: int, deadline_ns: int,
                  overrun: str, events: list | None) -> None:
         self._fs = host.framestore
         self._clock = host.clock
         self._cost = host._cost_ns
-        self._abandon = overrun == "abandon"
+        race = host._deadline == "race"
+        self._abandon = overrun == "abandon" and not race     # a deadline in time
+        self._race = overrun == "abandon" and race            # stop at the first torn read
+        self.race_lost: RaceLost | None = None
         self._events = events
         self.memory = memory
         self.parity = parity
@@ -389,7 +425,29 @@ class HostPort:
                         f"{self.memory} line {2 * row + self.parity}, pixel {col}: no "
                         f"acknowledge before the bus timer ran out")
 
-    def _account(self, op: str, now: int, c: int, used: int, seen, field: int) -> None:
+    def _account(self, op: str, now: int, c: int, used: int, seen, where) -> None:
+        """Charge ``used`` reads of ``op`` from ``now``, read ``c`` ns apart, which showed ``seen``.
+
+        ``seen`` is the field every read showed (an int) or each one's (an
+        array); ``where(i)`` is read ``i``'s (row, col).  With the race
+        deadline the first read showing a newer field than ``field`` is not
+        done: the reads before it are charged and :class:`RaceLost` raised.
+        """
+        field = self.field
+        if self._race and used:
+            if seen.__class__ is int:
+                j = 0 if seen > field else -1
+            else:
+                torn = seen[:used] > field
+                j = int(torn.argmax()) if torn.any() else -1
+            if j >= 0:
+                if j:
+                    self._account(op, now, c, j, seen, where)
+                row, col = where(j)
+                shown = seen if seen.__class__ is int else int(seen[j])
+                self.deadline_hit = True
+                self.race_lost = RaceLost(field, self.reads + 1, row, col, now + j * c, shown)
+                raise self.race_lost
         if c:
             self._clock.advance(used * c)
         self.counts[op] += used
@@ -407,8 +465,8 @@ class HostPort:
         if self._c_data is not None and self._c_from <= t_lo and t_hi < self._c_until:
             return self._c_data, self._c_seen
         st = self._fs.stable(self.memory, self.parity, t_lo, t_hi)
-        if st is None:
-            return None
+        if st is None or (self._race and st[1] > self.field):
+            return None         # being written, or (race) every read of it loses the race
         if st[0] is not self._c_data:
             self._c_buf = None
         self._c_data, self._c_seen, self._c_until = st
@@ -497,17 +555,7 @@ class HostPort:
             b = vals.tobytes()
             i = m - len(b.lstrip(b"\x00"))              # index of the first white point
             used = m if i == m else i + 1
-            if c:
-                self._clock.advance(used * c)
-            self.counts[op] += used
-            self.reads += used
-            if seen.__class__ is int:
-                if seen > self.field:
-                    self.torn_reads += used
-            else:
-                self.torn_reads += int(np.count_nonzero(seen[:used] > self.field))
-            if self._events is not None:
-                self._events.append((now, c, used, op, self.field))
+            self._account(op, now, c, used, seen, lambda j: (int(r[j]), int(cc[j])))
             if i < m:
                 return i
         if m == n:
@@ -586,17 +634,8 @@ class HostPort:
                                                 col + dcol * i, now, c)
             j = vals.tobytes().find(b"\x00")
             used = m if j < 0 else j + 1
-            if c:
-                self._clock.advance(used * c)
-            self.counts["pixel"] += used
-            self.reads += used
-            if seen.__class__ is int:
-                if seen > self.field:
-                    self.torn_reads += used
-            else:
-                self.torn_reads += int(np.count_nonzero(seen[:used] > self.field))
-            if self._events is not None:
-                self._events.append((now, c, used, "pixel", self.field))
+            self._account("pixel", now, c, used, seen,
+                          lambda i: (row + drow * (i + 1), col + dcol * (i + 1)))
             if j >= 0:
                 return j
         if m == limit:
@@ -799,7 +838,7 @@ class HostPort:
             r, cc = rows[:m], cols[:m]
         if m:
             vals, seen = self._get(r, cc, now, c)
-            self._account(op, now, c, m, seen, self.field)
+            self._account(op, now, c, m, seen, lambda j: (int(r[j]), int(cc[j])))
         else:
             vals = np.zeros(0, np.uint8)
         if m == n:

@@ -24,6 +24,34 @@ Overrun modes (what happens when an analysis needs more than its 20 ms)
     The analysis finishes late, then the next field (or as many as needed
     for the following analysis to start on time) is skipped.
 
+Deadlines (``deadline="policy"`` or ``"race"``)
+-----------------------------------------------
+The deadline above, the start of field ``k + 2``, is a policy: the rig's
+real limit is later.  Field ``k + 2`` reaches the memory line by line: its
+first stored row is written :data:`vme_sim.video.FIRST_STORED_LINE` lines of
+vertical blanking after the field's start, and taken as written at the end
+of its 64 us line, so row ``r`` of field ``k`` is still intact until
+``field_start_ns(k + 2) + (FIRST_STORED_LINE + 1 + r) * LINE_NS``
+(:func:`vme_sim.video.row_written_ns`): 1.664 ms after the start of field
+``k + 2`` for row 0, 17.984 ms for row 255 (interlace does not move it: field
+``k + 2`` has the parity of field ``k`` and writes the same memory lines).
+With ``deadline="race"`` the analysis of field ``k`` fails at its first read
+of a row that field ``k + 2`` has already overwritten, by the emulated time of
+that read (:class:`vme_sim.errors.RaceLost`, a FieldDeadline, in mode
+``"abandon"``); a search reading only rows low in the picture can run on.
+
+Nothing is overwritten before ``field_start_ns(k + 2) + 1.664 ms``, so a
+field whose analysis starts at the same time fails under ``"race"`` no
+earlier than under ``"policy"``, and every field that ends by its policy
+deadline ends the same way under both.  Over a run the two can still part:
+an analysis that runs past ``field_start_ns(k + 2)`` under ``"race"`` starts
+the next one late (as mode ``"late"`` does), leaving it less time.
+In modes ``"late"`` and ``"skip"`` the rig does not stop the analysis, and
+the deadline only says what an overrun is: under ``"race"``, a field whose
+analysis read a row already overwritten (a torn read), under ``"policy"`` one
+that ended after its deadline.  ``"skip"`` still skips the fields whose
+analysis could not start on time.
+
 Faults (:mod:`vme_sim.faults`)
 ------------------------------
 A rig made with ``faults`` injects them where the hardware met them: a field
@@ -65,7 +93,7 @@ from .errors import BusError, FieldDeadline
 from .faults import NO_FAULTS, Faults
 from .files import check_writable
 from .framestore import Framestore, field_image
-from .host import OVERRUN_MODES, Host
+from .host import DEADLINE_MODES, OVERRUN_MODES, Host
 from .log import LogWriter
 from .scene.base import Scene
 from .video import FIELD_NS, field_start_ns
@@ -349,6 +377,11 @@ class Rig:
         Seed of the camera's jitter and noise.
     faults : Faults, optional
         Faults of the tape and bus to inject (default: none; see the module).
+    timing : optional
+        The 68000 timing (:class:`vme_sim.m68k.timing.CpuTiming`); default
+        the cost table.
+    deadline : {"policy", "race"}
+        Where an analysis's time ends (see the module; default ``"policy"``).
 
     Examples
     --------
@@ -362,7 +395,7 @@ class Rig:
 
     def __init__(self, scene: Scene, camera: Camera | None = None, digimax: Digimax | None = None,
                  costs: CostTable | None = None, overrun: str = "abandon", seed: int = 0,
-                 faults: Faults | None = None, timing=None) -> None:
+                 faults: Faults | None = None, timing=None, deadline: str = "policy") -> None:
         if not isinstance(scene, Scene):
             raise TypeError(f"scene must be a Scene (markers, extras, params, marker_names, "
                             f"background), got {scene!r}")
@@ -374,6 +407,9 @@ class Rig:
             raise TypeError(f"costs must be a CostTable, got {costs!r}")
         if overrun not in OVERRUN_MODES:
             raise ValueError(f"overrun must be one of {', '.join(OVERRUN_MODES)}, got {overrun!r}")
+        if deadline not in DEADLINE_MODES:
+            raise ValueError(f"deadline must be one of {', '.join(DEADLINE_MODES)}, "
+                             f"got {deadline!r}")
         if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
             raise ValueError(f"seed must be a whole number >= 0, got {seed!r}")
         if faults is not None and not isinstance(faults, Faults):
@@ -388,6 +424,7 @@ class Rig:
         self.digimax = digimax if digimax is not None else Digimax()
         self.costs = costs if costs is not None else CostTable()
         self.overrun = overrun
+        self.deadline = deadline
         self.seed = seed
 
     def render(self, k: int):
@@ -398,7 +435,7 @@ class Rig:
         """The log header of a run of ``program`` over ``fields`` fields (no wall-clock time)."""
         return {"costs": self.costs.as_ms(), "scene": self.scene.params(),
                 "camera": self.camera.params(), "digimax": self.digimax.params(),
-                "seed": self.seed, "overrun": self.overrun,
+                "seed": self.seed, "overrun": self.overrun, "deadline": self.deadline,
                 "program": describe_program(program), "fields": fields,
                 "faults": self.faults.params(),
                 "timing": self.timing.params() if self.timing is not None else
@@ -482,7 +519,8 @@ class Rig:
 
         clock = Clock()
         fs = Framestore(source)
-        host = Host(fs, clock, self.costs, faults, self.timing)
+        host = Host(fs, clock, self.costs, faults, self.timing, self.deadline)
+        race = self.deadline == "race"
         timed = self.timing is not None
         mode = self.overrun
         k = 0
@@ -516,7 +554,9 @@ class Rig:
                 field=k, parity=k & 1, memory=k % 2, start_ns=start, analysis_start_ns=a_start,
                 analysis_end_ns=end, deadline_ns=deadline, time_used_ns=end - a_start,
                 probes=counts.get("probe", 0), reads=port.reads, centres=counts.get("centre", 0),
-                counts=counts, overrun=bool(port.deadline_hit or end > deadline), skipped=False,
+                counts=counts, overrun=bool(port.deadline_hit or (port.torn_reads > 0 if race
+                                                                 else end > deadline)),
+                skipped=False,
                 torn_reads=port.torn_reads, error=error, truth=truth, result=result,
                 faults=injected(k, port) if faults.any else {},
                 cpu=port.cpu_stats if timed else {})

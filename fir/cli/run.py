@@ -28,7 +28,7 @@ from vme_sim.camera import Camera, FrameTransfer, Interline, Shutter, Strobe
 from vme_sim.digimax import Digimax, load_lut
 from vme_sim.faults import FAULT_KINDS
 from vme_sim.files import check_writable
-from vme_sim.host import OVERRUN_MODES
+from vme_sim.host import DEADLINE_MODES, OVERRUN_MODES
 from vme_sim.programs import GridProgram
 from vme_sim.rig import Rig, RunSummary
 from vme_sim.scene.builtin import MovingMarkers
@@ -147,7 +147,7 @@ def add_run_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def add_rig_arguments(p: argparse.ArgumentParser) -> None:
-    """The rig's options (duration, seed, costs, overrun, video chain, faults, timing)."""
+    """The rig's options (duration, seed, costs, overrun, deadline, video chain, faults, timing)."""
     p.add_argument("--seconds", type=ranged("--seconds"), default=None, metavar="S",
                    help=f"video time to run, {range_text('--seconds')} (50 fields a second); "
                         f"required without --trace")
@@ -159,6 +159,11 @@ def add_rig_arguments(p: argparse.ArgumentParser) -> None:
                    help="when an analysis needs more than 20 ms: abandon it at the deadline "
                         "(default), finish late reading torn memory, or finish late and skip "
                         "the next field")
+    p.add_argument("--deadline", choices=DEADLINE_MODES, default="policy",
+                   help="where a field's analysis time ends: at the start of the next field of "
+                        "its memory (policy, default), or at the first read of a row that field "
+                        "has already overwritten (race: 1.664 ms later for the picture's first "
+                        "row, later for rows below it)")
     p.add_argument("--lut", metavar="FILE", default=None,
                    help="load the Digimax lookup table: 256 whole numbers 0..255 (or a .npy)")
     p.add_argument("--threshold", type=ranged("--threshold"), default=None, metavar="N",
@@ -321,7 +326,8 @@ def build_rig(args: argparse.Namespace, scene: Any, program: Any = None) -> Rig:
     faults = build_faults(args, getattr(scene, "faults", None))
     timing = build_timing(args, program, faults)
     return Rig(scene, camera=camera, digimax=digimax, costs=costs, overrun=args.overrun,
-               seed=args.seed, faults=faults, timing=timing)
+               seed=args.seed, faults=faults, timing=timing,
+               deadline=getattr(args, "deadline", "policy"))
 
 
 def _summarise_run(args, scene, program, recorded, rig, n, show_progress,
@@ -335,6 +341,8 @@ def _summarise_run(args, scene, program, recorded, rig, n, show_progress,
     if getattr(args, "recovery", False):
         if timing is not None:
             raise UsageError("--recovery runs with the cost-table timing only")
+        if rig.deadline != "policy":
+            raise UsageError("--recovery runs with --deadline policy only")
         if accuracy is None:
             raise UsageError("--recovery needs --plan")
         if not faults.any:
@@ -363,6 +371,7 @@ def _summarise_run(args, scene, program, recorded, rig, n, show_progress,
     out = summary.to_json()
     out["seconds"] = n / FIELDS_PER_S
     out["overrun_mode"] = args.overrun
+    out["deadline"] = rig.deadline
     if accuracy is not None:
         out["plan"] = program.plan.name
         out["strategy"] = program.strategy
@@ -452,6 +461,7 @@ def _print_text(s: dict, scene: Any, seed: int, program: Any) -> None:
     t = s["time_per_field_ms"]
     w(f"fir-rig run: {s['fields']} fields ({s['seconds']:g} s of video), "
       f"{len(scene.marker_names)} markers, overrun mode {s['overrun_mode']}, "
+      f"deadline {s['deadline']}, "
       f"seed {seed}\n")
     w(f"  program:        {program!r}\n")
     w(f"  budget:         {s['budget_ms']:g} ms a field = {s['budget_probes']} probes; "
