@@ -425,6 +425,12 @@ class HostPort:
                         f"{self.memory} line {2 * row + self.parity}, pixel {col}: no "
                         f"acknowledge before the bus timer ran out")
 
+    def _lost(self, row: int, col: int, t_ns: int, shown: int) -> RaceLost:
+        """The next read, of (row, col) at ``t_ns``, showed field ``shown``: the race is lost."""
+        self.deadline_hit = True
+        self.race_lost = RaceLost(self.field, self.reads + 1, row, col, t_ns, shown)
+        return self.race_lost
+
     def _account(self, op: str, now: int, c: int, used: int, seen, where) -> None:
         """Charge ``used`` reads of ``op`` from ``now``, read ``c`` ns apart, which showed ``seen``.
 
@@ -444,10 +450,8 @@ class HostPort:
                 if j:
                     self._account(op, now, c, j, seen, where)
                 row, col = where(j)
-                shown = seen if seen.__class__ is int else int(seen[j])
-                self.deadline_hit = True
-                self.race_lost = RaceLost(field, self.reads + 1, row, col, now + j * c, shown)
-                raise self.race_lost
+                raise self._lost(row, col, now + j * c,
+                                 seen if seen.__class__ is int else int(seen[j]))
         if c:
             self._clock.advance(used * c)
         self.counts[op] += used

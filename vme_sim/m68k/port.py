@@ -40,7 +40,7 @@ import numpy as np
 from ..errors import BusError
 from ..video import FIELD_COLS, FIELD_ROWS
 from .bus import FIELD_ROW_BYTES, FRAMESTORE
-from .cpu import DATA_BASE, M68000
+from .cpu import _END, DATA_BASE, BusFault, M68000
 
 __all__ = ["CpuPort", "FirRoutines", "routine_costs", "centre_and_area_instructions", "bus_error"]
 
@@ -128,6 +128,61 @@ class FirRoutines:
         cycles, reads, left = got
         left &= 0xFFFF
         return cycles, reads, (-1 if left == 0xFFFF else n - 1 - left), None
+
+    def probe_regs(self, rows, cols, base: int) -> dict:
+        """The registers of :meth:`probe` (the points put into host RAM), for :meth:`stepped`."""
+        n = len(rows)
+        table = np.empty((n, 2), ">i2")
+        table[:, 0] = rows
+        table[:, 1] = cols
+        self.cpu.ram.w_block(DATA_BASE, table.tobytes())
+        return {"D0": 0, "D1": 0, "D2": n - 1, "A0": DATA_BASE, "A1": base}
+
+    @staticmethod
+    def run_regs(base: int, row: int, col: int, drow: int, dcol: int, limit: int) -> dict:
+        """The registers of :meth:`run`, for :meth:`stepped`."""
+        return {"A2": base + int(row) * FIELD_ROW_BYTES + int(col),
+                "D5": int(drow) * FIELD_ROW_BYTES + int(dcol), "D6": int(limit)}
+
+    def stepped(self, routine: str, regs: dict, before) -> tuple[int, int, int, int | None, bool]:
+        """Run ``routine`` one instruction at a time, asking ``before`` before each one.
+
+        ``before(cycles, reads)`` is called with the cycles used so far (wait
+        states included) and the Framestore reads made so far, before each
+        instruction: it may change the memory the next read sees, and returns
+        True when that read must not happen (the race is lost).  An instruction
+        that then reads the Framestore stops the routine before it counts.
+
+        Returns ``(cycles, reads, register, fault, stopped)``: the cycles and
+        reads done (to the stop, if stopped), the routine's result register
+        (``D2.w`` of ``probe``, ``D7.w`` of ``run``), the address of a bus error
+        or None, and whether ``before`` stopped it.  Every routine reads at most
+        one byte of the Framestore an instruction, so a read's time is the
+        start of its instruction.
+        """
+        cpu = self.cpu
+        cpu._start(cpu.address(routine), regs)
+        cpu._reads = 0
+        execute = cpu._machine.execute
+        r_pc = cpu._cpu.r_pc
+        wait = cpu.wait_states
+        cycles = 0
+        fault = None
+        while r_pc() != _END:
+            reads = cpu._reads
+            stop = before(cycles + reads * wait, reads)
+            try:
+                res = execute(1)
+            except BusFault as exc:
+                fault = exc.addr
+                break
+            if stop and cpu._reads > reads:
+                return cycles + reads * wait, reads, 0, None, True
+            cycles += res.cycles
+        reads = cpu._reads
+        total = cycles + reads * wait + (cpu.timeout_cycles if fault is not None else 0)
+        out = cpu._cpu.r_reg(cpu.register("D2" if routine == "probe" else "D7")) & 0xFFFF
+        return total, reads, out, fault, False
 
     def run(self, base: int, row: int, col: int, drow: int, dcol: int,
             limit: int) -> tuple[int, int, int, int | None]:

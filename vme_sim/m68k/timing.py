@@ -12,10 +12,26 @@ six runs and an exclusion test are charged as the cycles their routines take,
 measured once (:func:`vme_sim.m68k.port.routine_costs`).
 
 Time stays integer: the port counts cycles, and the clock is moved to
-``start + floor(cycles * 1000 / MHz)`` ns after every routine.  The memory a
-routine reads is the field as it stands when the routine starts; a routine
+``start + floor(cycles * 1000 / MHz)`` ns after every routine.  A routine
 that ends past the deadline in mode ``"abandon"`` is cut off there (its
 answer lost, the 68000 interrupted), its reads counted.
+
+Per-cycle tearing.  Every read of a routine sees what the video has written
+by the cycle of that read.  A routine is run at full speed on the field as it
+stands when it starts; when the memory holds still until the routine's last
+cycle (:meth:`vme_sim.host.HostPort._stable`) that is exact.  Otherwise --
+the video is writing the next field of the memory while the routine runs --
+the routine is run again one instruction at a time
+(:meth:`vme_sim.m68k.port.FirRoutines.stepped`): before each instruction the
+row its read would touch is made what :meth:`vme_sim.framestore.Framestore.shown`
+says that row shows at the instruction's first cycle (wait states of the reads
+before it included), so a torn read arises from cycle time.  A read's time is
+the start of the instruction that makes it (each routine reads at most one
+Framestore byte an instruction).  With the race deadline (``deadline="race"``,
+mode ``"abandon"``) the first read of a row that shows a newer field than the
+one analysed stops the routine there: its cycles up to that instruction are
+charged, the clock stands at the read's time and
+:class:`vme_sim.errors.RaceLost` is raised.
 
 Operations with no routine (bounds checks, arc points, diameter checks,
 centres of gravity, plain reads) raise ValueError; so does a host with bus
@@ -34,8 +50,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..host import HostPort
-from ..video import FIELD_COLS
-from .bus import FRAMESTORE
+from ..video import FIELD_COLS, FIELD_ROWS, row_written_ns
+from .bus import FIELD_ROW_BYTES, FRAMESTORE
 from .port import bus_error
 
 __all__ = ["CpuTiming", "CpuHostPort", "MHZ_RANGE", "WAIT_RANGE", "TIMEOUT_RANGE"]
@@ -177,26 +193,81 @@ class CpuHostPort(HostPort):
     def settle(self, ops, reads) -> bool:
         return False
 
-    def _load(self) -> None:
-        """Put the field as it stands now into the CPU's memory (if it changed)."""
-        now = self._clock.now_ns
-        st = self._stable(now, now)
-        if st is None:
-            # the memory is being written now: by field + 2, the only one that can overwrite it
-            data = self._fs.snapshot(self.memory, now)[self.parity::2]
-            seen = self.field + 2
-            self._b.loaded = (None, None)
-        else:
-            data, seen = st
-            if self._b.loaded == (self.memory, id(data)):
-                self._seen = seen if seen.__class__ is int else int(np.max(seen))
-                return
-            self._b.loaded = (self.memory, id(data))
-        view = np.frombuffer(self._cpu.memories[self.memory], np.uint8).reshape(-1, FIELD_COLS)
-        view[self.parity::2] = data
-        self._seen = seen if seen.__class__ is int else int(np.max(seen))
+    def _load(self) -> bool:
+        """Put the field as it stands now into the CPU's memory (if it changed).
 
-    def _spend(self, op: str, cycles: int, reads: int, instructions: int) -> None:
+        False, loading nothing, when the memory is being written now (or, with
+        the race deadline, shows a newer field): the routine is then stepped.
+        """
+        st = self._stable(self._clock.now_ns, self._clock.now_ns)
+        if st is None:
+            return False
+        data, seen = st
+        self._seen = seen
+        if self._b.loaded != (self.memory, id(data)):
+            self._b.loaded = (self.memory, id(data))
+            view = np.frombuffer(self._cpu.memories[self.memory], np.uint8).reshape(-1, FIELD_COLS)
+            view[self.parity::2] = data
+        return True
+
+    def _ns(self, cycles: int) -> int:
+        """The clock time after ``cycles`` more cycles than the port has used."""
+        return self.start_ns + math.floor((self.cycles + cycles) * 1000 / self._mhz)
+
+    def _routine(self, routine: str, regs, fast: tuple, offset):
+        """Run ``routine``: ``(cycles, reads, register, fault, torn)``, or RaceLost.
+
+        ``fast`` is its run at full speed on the field as loaded when it started
+        (None when the memory was changing then); ``offset(j)`` the byte offset
+        from the field's base of read ``j``.  When the memory changes before the
+        routine's last cycle, the routine is run instruction by instruction
+        (see the module).
+        """
+        now = self._clock.now_ns
+        if fast is not None and self._stable(now, self._ns(fast[0])) is not None:
+            return (*fast, fast[1] if self._seen > self.field else 0)
+        fs, memory, parity, field = self._fs, self.memory, self.parity, self.field
+        view = np.frombuffer(self._cpu.memories[memory], np.uint8).reshape(-1, FIELD_COLS)
+        self._b.loaded = (None, None)          # rows of several fields from now on
+        rows_loaded: dict = {}
+        asked: dict = {}
+        torn: dict = {}
+        last = [None]
+
+        def before(cyc: int, j: int) -> bool:
+            off = offset(j)
+            row, byte = divmod(off, FIELD_ROW_BYTES)
+            if not (0 <= row < FIELD_ROWS and byte < FIELD_COLS):
+                torn[j] = False           # a line of the other parity, or no Framestore there
+                return False
+            t = self._ns(cyc)
+            got = asked.get(j)
+            if got is not None and got[0] == row and t < got[2]:
+                shown = got[1]            # the row cannot change before got[2]
+            else:
+                shown = int(fs.shown(memory, parity, [row], t)[0])
+                # the next field of these lines writes the row at the earliest then
+                asked[j] = (row, shown, row_written_ns(shown + 2, row) if shown >= 0 else t + 1)
+            if rows_loaded.get(row) != shown:
+                vals, _ = fs.read_rows(memory, parity, np.full(FIELD_COLS, row),
+                                       np.arange(FIELD_COLS), t)
+                view[2 * row + parity] = vals
+                rows_loaded[row] = shown
+            torn[j] = shown > field
+            last[0] = (cyc, row, byte, t, shown)
+            return self._race and torn[j]
+
+        cycles, reads, out, fault, stopped = self._b.routines.stepped(routine, regs(), before)
+        if stopped:
+            cyc, row, byte, t, shown = last[0]
+            self.cycles += cyc
+            self.counts["probe" if routine == "probe" else "pixel"] += reads
+            self.reads += reads
+            self._clock.advance_to(t)
+            raise self._lost(row, byte, t, shown)
+        return cycles, reads, out, fault, sum(1 for j in range(reads) if torn.get(j))
+
+    def _spend(self, op: str, cycles: int, reads: int, instructions: int, torn: int) -> None:
         """Advance the clock to the cycles used; cut off at the deadline in mode abandon."""
         now = self._clock.now_ns
         self.cycles += cycles
@@ -204,8 +275,7 @@ class CpuHostPort(HostPort):
         end = self.start_ns + math.floor(self.cycles * 1000 / self._mhz)
         self.counts[op] += reads
         self.reads += reads
-        if self._seen > self.field:
-            self.torn_reads += reads
+        self.torn_reads += torn
         if self._events is not None:
             self._events.append((now, end - now, 1, op, self.field))
         if self._abandon and end > self.deadline_ns:
@@ -218,22 +288,34 @@ class CpuHostPort(HostPort):
             raise ValueError(f"a 68000 scan does 'probe', not {op!r}")
         if len(rows) == 0:
             return -1
-        self._load()
-        cycles, reads, found, fault = self._b.routines.probe(rows, cols, self._fbase)
+        routines = self._b.routines
+        n = len(rows)
+        fast = routines.probe(rows, cols, self._fbase) if self._load() else None
+        if fast is not None:
+            fast = (*fast[:2], 0xFFFF if fast[2] < 0 else n - 1 - fast[2], fast[3])
+        offs = (np.asarray(rows, np.int64) * FIELD_ROW_BYTES + np.asarray(cols, np.int64)).tolist()
+        cycles, reads, left, fault, torn = self._routine(
+            "probe", lambda: routines.probe_regs(rows, cols, self._fbase), fast,
+            lambda j: offs[j])
+        found = -1 if left == 0xFFFF else n - 1 - left
         a, b = self._b.model["probe"]
-        self._spend("probe", cycles, reads, a * reads + b)
+        self._spend("probe", cycles, reads, a * reads + b, torn)
         if fault is not None:
             raise bus_error(fault, f" (field {self.field}, memory {self.memory})")
         return found
 
     def run(self, row: int, col: int, drow: int, dcol: int, limit: int) -> int:
         """White pixels stepping from (row, col), at most ``limit``: the ``run`` routine."""
-        self._load()
-        cycles, reads, count, fault = self._b.routines.run(self._fbase, row, col, drow, dcol,
-                                                           limit)
+        routines = self._b.routines
+        fast = routines.run(self._fbase, row, col, drow, dcol, limit) if self._load() else None
+        start = int(row) * FIELD_ROW_BYTES + int(col)
+        step = int(drow) * FIELD_ROW_BYTES + int(dcol)
+        cycles, reads, count, fault, torn = self._routine(
+            "run", lambda: routines.run_regs(self._fbase, row, col, drow, dcol, limit), fast,
+            lambda j: start + step * (j + 1))
         per, base, at_limit = self._b.model["run"]
         self._spend("pixel", cycles, reads,
-                    int(base + per * count + (at_limit if count == limit else 0)))
+                    int(base + per * count + (at_limit if count == limit else 0)), torn)
         if fault is not None:
             raise bus_error(fault, f" (field {self.field}, memory {self.memory})")
         return count
