@@ -33,6 +33,16 @@ run field by field through the port's verbs, from the same clock time, as
 without a batch.  The times, counts and results are then those of the field
 by field run, exactly (``tests/test_batch.py``).
 
+The race deadline (``deadline="race"``, :mod:`vme_sim.rig`).  Then a stored
+field does get overwritten: before field ``k`` is analysed, field ``k + 2``
+(when given) is written too, so that it reaches memory ``k % 2`` line by line
+from the start of field ``k + 2`` on, as on the rig, and an analysis in mode
+``"abandon"`` stops at its first read of a row already overwritten.  A field
+is charged from its batch counts only when its work ends before the first
+row of field ``k + 2`` is written (before then no read can show a newer
+field, so the counts are exactly what the verbs charge); every other field
+goes through the verbs.  Analyses start when the one before ends, if later.
+
 References
 ----------
 Keemink, Hoek van Dijke and Snijders (1991), sections 2 and 4.
@@ -48,9 +58,9 @@ import numpy as np
 from .clock import Clock
 from .costs import OPERATIONS, CostTable
 from .framestore import Framestore
-from .host import OVERRUN_MODES, Host
+from .host import DEADLINE_MODES, OVERRUN_MODES, Host
 from .rig import FieldInfo
-from .video import FIELD_COLS, FIELD_ROWS, field_start_ns
+from .video import FIELD_COLS, FIELD_ROWS, field_start_ns, row_written_ns
 
 __all__ = ["Replay", "replay"]
 
@@ -104,7 +114,9 @@ class _Results(Sequence):
         return hit if hit is not None else self._work.result(i)
 
 
-def _check(fields, costs, overrun) -> tuple[list, CostTable]:
+def _check(fields, costs, overrun, deadline="policy") -> tuple[list, CostTable]:
+    if deadline not in DEADLINE_MODES:
+        raise ValueError(f"deadline must be one of {', '.join(DEADLINE_MODES)}, got {deadline!r}")
     if costs is None:
         costs = CostTable()
     elif not isinstance(costs, CostTable):
@@ -129,16 +141,24 @@ def _check(fields, costs, overrun) -> tuple[list, CostTable]:
 class _FieldByField:
     """The reference: one Framestore-7, one clock, a port a field."""
 
-    def __init__(self, program, costs: CostTable, overrun: str) -> None:
+    def __init__(self, program, costs: CostTable, overrun: str, fields,
+                 deadline: str = "policy") -> None:
         self.fs = Framestore()
         self.clock = Clock()
-        self.host = Host(self.fs, self.clock, costs)
+        self.host = Host(self.fs, self.clock, costs, deadline=deadline)
         self.program = program
         self.overrun = overrun
+        self.fields = fields
+        self.ahead = 2 if deadline == "race" else 0     # fields written before an analysis
 
-    def run(self, k: int, f: np.ndarray, not_before_ns: int = 0) -> tuple:
+    def write_to(self, k: int) -> None:
+        """Write every stored field up to ``k`` not written yet."""
+        for j in range(self.fs.next_field, min(k, len(self.fields) - 1) + 1):
+            self.fs.write(j, self.fields[j])
+
+    def run(self, k: int, not_before_ns: int = 0) -> tuple:
         """Field ``k``: ``(result, start, elapsed, probes, reads, torn, deadline_hit)``."""
-        self.fs.write(k, f)
+        self.write_to(k + self.ahead)
         clock = self.clock
         clock.advance_to(max(field_start_ns(k + 1), not_before_ns))
         start = clock.now_ns
@@ -154,7 +174,7 @@ class _FieldByField:
 
 
 def replay(fields, program, costs: CostTable | None = None, overrun: str = "abandon", *,
-           batch: bool = True) -> Replay:
+           batch: bool = True, deadline: str = "policy") -> Replay:
     """Analyse stored fields 0..n-1 with ``program`` in video time, as the rig does.
 
     Parameters
@@ -172,6 +192,8 @@ def replay(fields, program, costs: CostTable | None = None, overrun: str = "aban
     batch : bool
         Use the program's ``batch`` where it has one (default).  False runs
         every field through the port's verbs: the reference.
+    deadline : {"policy", "race"}
+        Where an analysis's time ends (module docstring; default ``"policy"``).
 
     Returns
     -------
@@ -180,9 +202,9 @@ def replay(fields, program, costs: CostTable | None = None, overrun: str = "aban
     Raises
     ------
     ValueError, TypeError
-        For a field of the wrong shape or type, a bad ``costs`` or ``overrun``.
+        For a field of the wrong shape or type, a bad ``costs``, ``overrun`` or ``deadline``.
     """
-    fields, costs = _check(fields, costs, overrun)
+    fields, costs = _check(fields, costs, overrun, deadline)
     n = len(fields)
     start = np.zeros(n, np.int64)
     elapsed = np.zeros(n, np.int64)
@@ -195,10 +217,10 @@ def replay(fields, program, costs: CostTable | None = None, overrun: str = "aban
     if batch and n and callable(getattr(program, "batch", None)):
         work = program.batch(fields)
     if work is None:
-        ref = _FieldByField(program, costs, overrun)
+        ref = _FieldByField(program, costs, overrun, fields, deadline)
         results = []
         for k in range(n):
-            out = ref.run(k, fields[k])
+            out = ref.run(k)
             results.append(out[0])
             start[k], elapsed[k], probes[k], reads[k], torn[k], hit[k] = out[1:]
         return Replay(results, start, elapsed, probes, reads, torn, hit, batched)
@@ -210,11 +232,14 @@ def replay(fields, program, costs: CostTable | None = None, overrun: str = "aban
         cost += np.asarray(counts, np.int64) * costs.ns(op)
     ks = np.arange(n, dtype=np.int64)
     earliest = field_start_ns(1) + ks * (field_start_ns(1) - field_start_ns(0))
-    deadline = earliest + (field_start_ns(1) - field_start_ns(0))
+    due = earliest + (field_start_ns(1) - field_start_ns(0))
     ok = np.asarray(work.compiled, bool).copy()
+    if deadline == "race":
+        return _race(fields, program, costs, overrun, work, cost, earliest, ok,
+                     (start, elapsed, probes, reads, torn, hit, batched))
     if overrun == "abandon":
         # every analysis ends by its deadline, the start of the next field's analysis
-        ok &= earliest + cost <= deadline
+        ok &= earliest + cost <= due
         start[:] = earliest
     fallback: dict = {}
     ref = None                   # the field-by-field reference, made if a field needs it
@@ -234,10 +259,8 @@ def replay(fields, program, costs: CostTable | None = None, overrun: str = "aban
         if k == n:
             break
         if ref is None:
-            ref = _FieldByField(program, costs, overrun)
-        for j in range(k0, k):   # the reference's memory holds every field written
-            ref.fs.write(j, fields[j])
-        out = ref.run(k, fields[k], prev_end)
+            ref = _FieldByField(program, costs, overrun, fields)
+        out = ref.run(k, prev_end)   # the reference's memory holds every field before k
         fallback[k] = out[0]
         start[k], elapsed[k], probes[k], reads[k], torn[k], hit[k] = out[1:]
         prev_end = int(start[k] + elapsed[k])
@@ -246,4 +269,33 @@ def replay(fields, program, costs: CostTable | None = None, overrun: str = "aban
     elapsed[ok] = cost[ok]
     probes[ok] = np.asarray(work.ops.get("probe", np.zeros(n, np.int64)))[ok]
     reads[ok] = np.asarray(work.pixel_reads)[ok]
+    return Replay(_Results(work, fallback, n), start, elapsed, probes, reads, torn, hit, batched)
+
+
+def _race(fields, program, costs, overrun, work, cost, earliest, ok, arrays) -> Replay:
+    """:func:`replay` of a batch with the race deadline: field after field (see the module).
+
+    A field the batch did is charged from its counts when its work, from when
+    it starts, ends before field ``k + 2`` writes its first row (or no field
+    ``k + 2`` is given); the others go through the reference.
+    """
+    start, elapsed, probes, reads, torn, hit, batched = arrays
+    n = len(fields)
+    ref = _FieldByField(program, costs, overrun, fields, "race")
+    fallback: dict = {}
+    prev_end = 0
+    first_row = row_written_ns(2, 0) - field_start_ns(0)     # field k + 2's row 0, from field k
+    pixel_reads = np.asarray(work.pixel_reads)
+    probe_ops = np.asarray(work.ops.get("probe", np.zeros(n, np.int64)))
+    for k in range(n):
+        s = max(int(earliest[k]), prev_end)
+        c = int(cost[k])
+        if ok[k] and (k + 2 >= n or s + c < field_start_ns(k) + first_row):
+            start[k], elapsed[k], probes[k], reads[k] = s, c, probe_ops[k], pixel_reads[k]
+            batched[k] = True
+        else:
+            out = ref.run(k, prev_end)
+            fallback[k] = out[0]
+            start[k], elapsed[k], probes[k], reads[k], torn[k], hit[k] = out[1:]
+        prev_end = int(start[k] + elapsed[k])
     return Replay(_Results(work, fallback, n), start, elapsed, probes, reads, torn, hit, batched)
