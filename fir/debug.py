@@ -4,7 +4,8 @@ In the manner of a CPU emulator's monitor (py65's, MAME's debugger), a
 :class:`Debugger` takes one command a line and answers in text, so that a
 person, a test or a lesson can drive it alike::
 
-    break overrun          stop where a field's analysis passes its deadline
+    break overrun          stop where a field's analysis passes its deadline (with the
+                           race deadline: its first read of an overwritten row)
     continue               run to the next breakpoint
     show clock             the emulated time against the field's deadline
 
@@ -237,8 +238,12 @@ class Debugger:
                 if hit:
                     self._fired.add((b, 0))
             elif kind == "overrun":
-                hit = ((self.now_ns > rec.deadline_ns or (e is not None and e.op == "deadline"))
-                       and not rec.skipped and (b, k) not in self._fired)
+                if getattr(self._rig, "deadline", "policy") == "race":
+                    # the race's limit is the first read of an overwritten row, not a time
+                    over = e is not None and (e.op == "deadline" or e.torn)
+                else:
+                    over = self.now_ns > rec.deadline_ns or (e is not None and e.op == "deadline")
+                hit = over and not rec.skipped and (b, k) not in self._fired
                 if hit:
                     self._fired.add((b, k))
             elif kind == "bus":

@@ -75,7 +75,7 @@ def command(args: argparse.Namespace) -> int:
     d = Debugger(rig, program, n, write)
     interactive = lines is None and sys.stdin.isatty()
     write(f"fir-rig debug: {program.plan.name} ({program.strategy}) on {n} fields, overrun "
-          f"mode {rig.overrun}; at the start of field 0" + (" ('help' lists the commands)"
+          f"mode {rig.overrun}, deadline {rig.deadline}; at the start of field 0" + (" ('help' lists the commands)"
                                                             if interactive else ""))
     if interactive:
         return _interactive(d)
