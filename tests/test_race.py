@@ -323,3 +323,37 @@ def test_run_deadline_race_on_the_command_line(capsys):
     for f in race["failed_fields"]:
         if f["reason"] == "race":
             assert f["detail"].startswith("race: read")
+
+
+@needs_cpu
+def test_a_68000_read_one_ns_before_its_row_is_overwritten_wins_the_race():
+    """The run routine's first read is made when its ``tst.b`` starts (the cycles before it, from
+    a stepped trace, at 125 ns a cycle): 1 ns before the row's overwrite it reads field 0, at the
+    overwrite it loses the race at read 1."""
+    from vme_sim.m68k.bus import FRAMESTORE
+    from vme_sim.m68k.cpu import M68000
+    from vme_sim.m68k.listing import disassemble
+    from vme_sim.m68k.programs import fir_program
+    from vme_sim.m68k.timing import CpuTiming
+
+    prog = fir_program()
+    tst = [off for off, _, text in disassemble(prog) if off >= prog.entry("run")
+           and text.startswith("tst.b")][0]
+    steps = M68000(prog).call("run", {"A2": FRAMESTORE[0].base, "D5": 1, "D6": 1},
+                              trace=True).steps
+    before = 0
+    for off, cyc in steps:
+        if off == tst:
+            break
+        before += cyc
+    row = 77
+    boundary = row_written_ns(2, row)
+    for first_read, lost_at in ((boundary - 1, 2), (boundary, 1)):
+        t0 = first_read - before * 125
+        port = Host(_two_fields(old=255, new=0), Clock(t0), timing=CpuTiming(),
+                    deadline="race").port(0, 0, 0, field_start_ns(2), "abandon")
+        with pytest.raises(RaceLost) as err:
+            port.run(row, 10, 0, 1, 300)
+        assert err.value.read == lost_at and port.reads == lost_at - 1
+        if lost_at == 1:
+            assert err.value.t_ns == boundary and port.now_ns == boundary
