@@ -357,3 +357,24 @@ def test_a_68000_read_one_ns_before_its_row_is_overwritten_wins_the_race():
         assert err.value.read == lost_at and port.reads == lost_at - 1
         if lost_at == 1:
             assert err.value.t_ns == boundary and port.now_ns == boundary
+
+
+@pytest.mark.parametrize("overrun,probe_ms", [("abandon", 0.3), ("abandon", 0.6), ("late", 0.3)])
+def test_rig_records_under_the_race_are_those_of_the_plain_verbs(overrun, probe_ms):
+    """Whole rig runs under the race: the compiled path's records (times, counts, torn reads,
+    results and the failing reads) equal those of one-point reads."""
+    from vme_sim.scene.gait import GaitScene
+
+    costs = CostTable.parse(f"probe={probe_ms}")
+    ref_prog = FirProgram("gait6")
+    fast = [r.to_json() for r in Rig(GaitScene(seed=2), costs=costs, overrun=overrun,
+                                     deadline="race").run(FirProgram("gait6"), 14)]
+    ref = [r.to_json() for r in Rig(GaitScene(seed=2), costs=costs, overrun=overrun,
+                                    deadline="race")
+           .run(lambda port, info: ref_prog(PlainPort(port), info), 14)]
+    assert fast == ref
+    if overrun == "abandon":
+        assert any(str(r["result"].get("failed", "")).startswith("race") for r in fast)
+    else:
+        assert sum(r["torn_reads"] for r in fast) > 0 and all(r["overrun"] == (r["torn_reads"] > 0)
+                                                             for r in fast)
