@@ -290,6 +290,8 @@ def test_a_68000_routine_loses_the_race_at_the_exact_read():
         assert lost.read == white + 1 and port.reads == white
         assert lost.row == row and lost.col == 11 + white
         assert boundary <= lost.t_ns < boundary + 48 * 125 + 1 and port.now_ns == lost.t_ns
+        # the cycles and instructions charged are those up to the reading instruction
+        assert lost.t_ns == port.start_ns + port.cycles * 125 and port.instructions > 0
 
 
 @needs_cpu

@@ -144,7 +144,8 @@ class FirRoutines:
         return {"A2": base + int(row) * FIELD_ROW_BYTES + int(col),
                 "D5": int(drow) * FIELD_ROW_BYTES + int(dcol), "D6": int(limit)}
 
-    def stepped(self, routine: str, regs: dict, before) -> tuple[int, int, int, int | None, bool]:
+    def stepped(self, routine: str, regs: dict,
+                before) -> tuple[int, int, int, int | None, int | None]:
         """Run ``routine`` one instruction at a time, asking ``before`` before each one.
 
         ``before(cycles, reads)`` is called with the cycles used so far (wait
@@ -156,7 +157,8 @@ class FirRoutines:
         Returns ``(cycles, reads, register, fault, stopped)``: the cycles and
         reads done (to the stop, if stopped), the routine's result register
         (``D2.w`` of ``probe``, ``D7.w`` of ``run``), the address of a bus error
-        or None, and whether ``before`` stopped it.  Every routine reads at most
+        or None, and when ``before`` stopped it the instructions done before
+        the stop (else None).  Every routine reads at most
         one byte of the Framestore an instruction, so a read's time is the
         start of its instruction.
         """
@@ -167,6 +169,7 @@ class FirRoutines:
         r_pc = cpu._cpu.r_pc
         wait = cpu.wait_states
         cycles = 0
+        done = 0
         fault = None
         while r_pc() != _END:
             reads = cpu._reads
@@ -177,12 +180,13 @@ class FirRoutines:
                 fault = exc.addr
                 break
             if stop and cpu._reads > reads:
-                return cycles + reads * wait, reads, 0, None, True
+                return cycles + reads * wait, reads, 0, None, done
             cycles += res.cycles
+            done += 1
         reads = cpu._reads
         total = cycles + reads * wait + (cpu.timeout_cycles if fault is not None else 0)
         out = cpu._cpu.r_reg(cpu.register("D2" if routine == "probe" else "D7")) & 0xFFFF
-        return total, reads, out, fault, False
+        return total, reads, out, fault, None
 
     def run(self, base: int, row: int, col: int, drow: int, dcol: int,
             limit: int) -> tuple[int, int, int, int | None]:

@@ -258,9 +258,10 @@ class CpuHostPort(HostPort):
             return self._race and torn[j]
 
         cycles, reads, out, fault, stopped = self._b.routines.stepped(routine, regs(), before)
-        if stopped:
+        if stopped is not None:
             cyc, row, byte, t, shown = last[0]
             self.cycles += cyc
+            self.instructions += stopped
             self.counts["probe" if routine == "probe" else "pixel"] += reads
             self.reads += reads
             self._clock.advance_to(t)
