@@ -372,10 +372,14 @@ class Framestore:
         out = np.zeros(lines.shape, np.uint8)
         rows = lines >> 1
         par = lines & 1
-        for v in self._mem[memory]:
-            m = (par == v.parity) & (v.row0_ns + rows * LINE_NS <= t)
-            if m.any():
-                out[m] = v.data[rows[m], cols[m]]
+        for p in (0, 1):
+            at = par == p
+            seen = np.full(lines.shape, -1, np.int64)
+            seen[at] = self._shown(memory, p, rows[at], t[at])
+            for v in self._mem[memory]:
+                m = at & (seen == v.field)
+                if m.any():
+                    out[m] = v.data[rows[m], cols[m]]
         return out
 
     def snapshot(self, memory: int, t_ns: int) -> np.ndarray:

@@ -156,7 +156,9 @@ class FieldRecord:
         Operations charged, by name.
     overrun : bool
         The analysis needed more than its time (stopped at the deadline in
-        mode "abandon", or ended after it).
+        mode "abandon", or ended after it); under the race deadline, it lost
+        the race (stopped at, or in modes "late" and "skip" made, a read of a
+        row the next field had overwritten).
     skipped : bool
         Not analysed (mode "skip").
     torn_reads : int
