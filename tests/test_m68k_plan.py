@@ -176,6 +176,29 @@ def test_plan_interpreter_is_stopped_at_the_deadline():
 
 
 @needs_cpu
+def test_plan_interpreter_in_late_mode_reads_a_memory_being_written_as_torn():
+    """At 1 MHz in mode late each analysis (about 31 ms) starts later than the one before.
+    An analysis that starts once field k+2 has begun to overwrite its memory (1.664 ms after
+    field k+2's start) reads the field as it stands then, and every read counts as torn; one
+    that starts before has none (the interpreter reads the field as it stands at its start,
+    not per cycle).  The race deadline is refused, not ignored."""
+    from fir.cli.fir_options import load_trace_scene
+    from fir.cpu_plan import CpuPlanProgram
+    from vme_sim import Rig
+    from vme_sim.m68k.interp import CpuPlanTiming
+
+    scene = load_trace_scene(TRACE)
+    recs = list(Rig(scene, timing=CpuPlanTiming(mhz=1.0), overrun="late")
+                .run(CpuPlanProgram("gait6"), 6))
+    written = [r.analysis_start_ns >= r.start_ns + 40_000_000 + 1_664_000 for r in recs]
+    assert 0 < sum(written) < len(recs)
+    for r, w in zip(recs, written):
+        assert r.reads > 0 and r.torn_reads == (r.reads if w else 0)
+    with pytest.raises(ValueError, match="race"):
+        list(Rig(scene, timing=CpuPlanTiming(), deadline="race").run(CpuPlanProgram("gait6"), 1))
+
+
+@needs_cpu
 def test_plan_interpreter_reports_a_bus_error_with_its_timeout(tmp_path):
     """A matrix above the memory's first line reads where no board answers: the field fails
     with a bus error at that address, after the bus timer, as the cost table fails it."""

@@ -441,6 +441,10 @@ def build_timing(args: argparse.Namespace, program: Any, faults):
         if getattr(args, "events", None) is not None:
             raise UsageError("--events records the port's operations one by one; the 68000 "
                              "plan interpreter runs a field in one go (use --timing m68k)")
+        if getattr(args, "deadline", "policy") == "race":
+            raise UsageError("--deadline race stops at one read; the 68000 plan interpreter "
+                             "reads the field as it stands when its analysis starts (use "
+                             "--timing m68k or cost-table)")
         from vme_sim.m68k.interp import CpuPlanTiming
         return CpuPlanTiming(mhz=float(args.cpu_mhz), wait_states=int(args.wait_states))
     plan = getattr(program, "plan", None)

@@ -78,7 +78,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..video import FIELD_NS, FIRST_STORED_LINE, LINE_NS, field_start_ns
+from ..video import FIELD_COLS, FIELD_NS, FIRST_STORED_LINE, LINE_NS, field_start_ns
 from .bus import FIELD_ROW_BYTES
 from .cpu import STACK_TOP, BusFault, M68000, _END, _TRAP_CYCLES
 from .port import bus_error
@@ -482,8 +482,17 @@ class PlanHostPort(CpuHostPort):
         is in :attr:`FieldRun.fault` (the caller reports it).
         """
         pc = self._b.plan_cpu
+        if self._race:
+            raise ValueError("the plan interpreter reads the field as it stands when its "
+                             "analysis starts: it has no race deadline (use CpuTiming)")
         pc.load(table)
-        self._load()
+        if not self._load():                 # the video is writing this memory now (late
+            now = self._clock.now_ns         # mode): the field as it stands, every read torn
+            view = np.frombuffer(self._cpu.memories[self.memory], np.uint8)
+            view.reshape(-1, FIELD_COLS)[self.parity::2] = \
+                self._fs.snapshot(self.memory, now)[self.parity::2]
+            self._b.loaded = (None, None)
+            self._seen = self.field + 2
         mhz = self._mhz
         start = self.start_ns
         stop = None
