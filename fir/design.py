@@ -43,8 +43,8 @@ from __future__ import annotations
 
 import math
 from collections import Counter
-from dataclasses import dataclass, field
-from typing import Callable, Mapping
+from dataclasses import dataclass, field, replace
+from typing import Callable, Mapping, Sequence
 
 import numpy as np
 
@@ -53,11 +53,12 @@ from .check import check_plan
 from .lattice import FIELD_ASPECT, HEX_LIMIT, SQUARE_LIMIT
 from .plan import PICTURE_SHAPE, Plan, parse_plan
 from .port import ArrayPort, ForwardingPort, PlainPort
+from .batch import run_batch
 from .search import run_plan
 
 __all__ = ["Evaluation", "Design", "Candidate", "Optimised", "evaluate_plan", "design_plan",
            "optimise_plan", "worst_case_ns", "plan_toml", "LATTICE_LIMITS", "MARGIN_RANGE",
-           "SPACING_MIN"]
+           "SPACING_MIN", "EVALUATIONS_RANGE"]
 
 LATTICE_LIMITS: dict[str, float] = {"square": math.floor(SQUARE_LIMIT * 1000) / 1000,
                                      "hexagonal": math.floor(HEX_LIMIT * 1000) / 1000}
@@ -195,17 +196,23 @@ def evaluate_plan(plan: Plan, fields, truth, names, costs,
     anchor_of = {m: s.anchor for s in plan.matrices for m in s.markers}
     probes, times = [], []
     failed = deadline = 0
+    # every field in one call of the batch path; its counts give each field's time, and a
+    # field whose work would pass the budget is run again, ended at the deadline
+    batch = run_batch(fields, plan) if truth.shape[0] else None
+    spent_all = (sum(np.asarray(batch.ops[op], dtype=np.int64) * ns(op) for op in batch.ops)
+                 if batch is not None else np.zeros(0, np.int64))
     for f in range(truth.shape[0]):
-        port = ArrayPort(fields[f])
-        res = run_plan(port, plan)
-        spent = sum(n * ns(op) for op, n in port.counts.items())
+        spent = int(spent_all[f])
         if budget_ns is not None and spent > budget_ns:
-            # over the budget: again, ended at the deadline as the rig ends it
             port = ArrayPort(fields[f])
             res = run_plan(PlainPort(_Deadline(port, ns, budget_ns)), plan)
             spent = sum(n * ns(op) for op, n in port.counts.items())
+            n_probe = port.counts["probe"]
             deadline += 1
-        probes.append(port.counts["probe"])
+        else:
+            res = batch.field(f)
+            n_probe = int(batch.ops["probe"][f])
+        probes.append(n_probe)
         times.append(spent)
         if res.failed and res.failed != "deadline":
             failed += 1
@@ -366,6 +373,8 @@ class Design:
     cut : tuple of (str, float)
         When the plan does not fit the budget: its matrices by worst-case ms, dearest first.
     fits : bool
+    helpers : tuple of str
+        The helper markers the plan uses (found, not reported; 3.8).
     """
 
     plan: Plan
@@ -375,6 +384,7 @@ class Design:
     close_pairs: tuple[tuple[str, str, float], ...]
     cut: tuple[tuple[str, float], ...]
     fits: bool
+    helpers: tuple[str, ...] = ()
 
 
 @dataclass
@@ -390,14 +400,16 @@ class _Matrix:
 
 class _Designer:
     def __init__(self, truth, names, diameter, picture, aspect, lattice, spacing, margin, costs,
-                 fields, name):
+                 fields, name, helpers=()):
         self.truth, self.names = truth, names
         self.d, self.picture, self.aspect = diameter, picture, aspect
         self.lattice, self.spacing, self.margin = lattice, spacing, margin
         self.costs, self.fields, self.name = costs, fields, name
         self.vis = np.isfinite(truth[..., 0])
         self.idx = {m: i for i, m in enumerate(names)}
-        self.markers = [m for m in names if self.vis[:, self.idx[m]].any()]
+        self.markers = [m for m in names if self.vis[:, self.idx[m]].any() and m not in helpers]
+        # markers of the trace the plan may use as helpers (3.8): found, never reported
+        self.helpers = [m for m in names if self.vis[:, self.idx[m]].any() and m in helpers]
         probe = parse_plan({"name": "probe", "marker_diameter": diameter,
                             "defaults": {"lattice": lattice, "spacing": spacing},
                             "matrix": [{"marker": "x", "shape": "rectangle", "height": 1,
@@ -411,6 +423,16 @@ class _Designer:
         self._cost_cache: dict = {}
         self.reach = np.stack([diameter / 2 + 1 + v[..., 0],
                                diameter * aspect / 2 + 1 + v[..., 1]], axis=-1)
+        # a helper anchors on its first white point, anywhere on its streak: the matrices
+        # anchored on it are widened by that reach (marker diameters, the larger axis)
+        self._slack = {h: float(np.nanmax(np.maximum(self.reach[:, self.idx[h], 0] / diameter,
+                                                     self.reach[:, self.idx[h], 1] /
+                                                     (diameter * aspect))))
+                       for h in self.helpers}
+
+    def slack(self, anchor: str) -> float:
+        """Margin added round a matrix anchored on ``anchor`` (marker diameters)."""
+        return self._slack.get(anchor, 0.0)
 
     # offsets ----------------------------------------------------------------------------
     def rel(self, m: str, a: str) -> np.ndarray:
@@ -441,30 +463,45 @@ class _Designer:
         return self._cost_cache[key]
 
     # chain --------------------------------------------------------------------------------
-    def chain(self, before: set) -> list[tuple[str, str]]:
-        """(marker, anchor) in chain order, respecting ``before`` = {(first, later)}."""
+    def chain(self, before, helpers=frozenset(), anchors=None) -> list[tuple[str, str]]:
+        """(marker, anchor) in chain order, respecting ``before`` = {(first, later)}.
+
+        ``helpers`` (of :attr:`helpers`) join the chain as markers any later link may anchor
+        on; a helper no link anchors on is left out.  ``anchors`` = {marker: anchor} forces
+        a link (taken once its anchor is in the chain).
+        """
+        anchors = anchors or {}
+        nodes = self.markers + [h for h in self.helpers if h in helpers]
         absolute = {m: self.est_points(m, "fixed", self.margin) for m in self.markers}
-        seen = [m for m in self.markers if not any((q, m) in before for q in self.markers)]
+        seen = [m for m in self.markers if not any((q, m) in before for q in nodes)
+                and anchors.get(m, "fixed") == "fixed"]
         root = min(seen or self.markers, key=lambda m: (absolute[m], self.markers.index(m)))
         out = [(root, "fixed")]
         done = {root}
-        while len(done) < len(self.markers):
+        while len(done) < len(nodes):
             best = None
-            for m in self.markers:
-                if m in done or any((q, m) in before and q not in done for q in self.markers):
+            for m in nodes:
+                if m in done or any((q, m) in before and q not in done for q in nodes):
                     continue
                 for a in ["fixed"] + [x for x, _ in out]:
+                    if m in anchors and a != anchors[m]:
+                        continue
                     # a link that loses more than 0.5 % of the marker's fields (its anchor
                     # hidden) is taken only when no other is left
                     cost = (1 - self.covis(m, a) > _LOSS, self.est_points(m, a, self.margin))
                     if best is None or cost < best[0]:
                         best = (cost, m, a)
             if best is None:     # the constraints leave nothing: take the rest as measured
-                rest = [m for m in self.markers if m not in done]
+                rest = [m for m in nodes if m not in done]
                 best = ((True, 0), rest[0], out[-1][0])
             out.append((best[1], best[2]))
             done.add(best[1])
-        return out
+        while True:              # helpers nothing anchors on are left out
+            used = {a for _, a in out}
+            idle = [m for m, _ in out if m in self.helpers and m not in used]
+            if not idle:
+                return out
+            out = [(m, a) for m, a in out if m not in idle]
 
     # shapes -------------------------------------------------------------------------------
     def shape_entries(self, mx: _Matrix) -> list[tuple[dict, list]]:
@@ -473,11 +510,15 @@ class _Designer:
         rr = [r for r in rr if r is not None]
         rows = (min(r.rows[0] for r in rr), max(r.rows[1] for r in rr))
         cols = (min(r.cols[0] for r in rr), max(r.cols[1] for r in rr))
-        mr, mc = mx.margin * d, mx.margin * d * asp
+        mg = mx.margin + self.slack(mx.anchor)
+        mr, mc = mg * d, mg * d * asp
         who = mx.markers[0] if mx.anchor == "fixed" else f"{mx.markers[0]} - {mx.anchor}"
         n = sum(r.n for r in rr)
         meas = (f"{who}: rows {rows[0]:.1f}..{rows[1]:.1f}, cols {cols[0]:.1f}..{cols[1]:.1f} "
                 f"over {n} fields; margin {mx.margin:g} d")
+        if self.slack(mx.anchor):
+            meas += (f" + {self.slack(mx.anchor):.2f} d, since helper {mx.anchor} anchors on "
+                     f"its first white point, anywhere on its streak")
         rect = {"shape": "rectangle",
                 "height": round(rows[1] - rows[0] + 2 * mr, 1),
                 "width": round(cols[1] - cols[0] + 2 * mc, 1),
@@ -487,8 +528,8 @@ class _Designer:
             r = rr[0]
             spread = r.angles[1] - r.angles[0]
             rmin = r.dist[0]
-            if rmin > mx.margin * d + d:
-                dang = math.degrees(math.asin(min(1.0, mx.margin * d / rmin)))
+            if rmin > mg * d + d:
+                dang = math.degrees(math.asin(min(1.0, mg * d / rmin)))
                 angle = spread + 2 * dang
                 if angle < 170:
                     axis = (r.angles[0] + r.angles[1]) / 2
@@ -498,13 +539,13 @@ class _Designer:
                                                 self.rel(mx.markers[0], mx.anchor)[:, 0]))
                     ok = np.isfinite(dd)
                     along = dd[ok] * np.cos(np.radians(ang[ok] - axis))
-                    length = float(along.max()) + mx.margin * d
-                    near = float(along.min()) - mx.margin * d
+                    length = float(along.max()) + mg * d
+                    near = float(along.min()) - mg * d
                     skip = max(0, int(near // self.step[0]))
                     tri = {"shape": "triangle", "length": round(length, 1),
                            "angle": round(angle, 1), "direction": round(axis, 1),
                            "skip_rows": skip,
-                           "max_distance": round(r.dist[1] + mx.margin * d, 1),
+                           "max_distance": round(r.dist[1] + mg * d, 1),
                            "offset": [0, 0]}
                     out.append((tri, [meas + f"; distance {r.dist[0]:.1f}..{r.dist[1]:.1f} "
                                        f"lines, direction {r.angles[0]:.0f}..{r.angles[1]:.0f} "
@@ -518,6 +559,8 @@ class _Designer:
         else:
             e["markers"] = list(mx.markers)
         e.update({k: v for k, v in shape.items() if k != "offset"})
+        if mx.markers[0] in self.helpers:
+            e["helper"] = True
         e["anchor"] = mx.anchor
         e["offset"] = shape["offset"]
         if mx.anchor != "fixed":
@@ -530,7 +573,9 @@ class _Designer:
         return e
 
     def doc(self, mats: list[_Matrix], entries: list[dict]) -> dict:
-        return {"name": self.name, "description": f"designed for {', '.join(self.markers)}",
+        return {"name": self.name, "description": f"designed for {', '.join(self.markers)}"
+                + (f" (helpers {', '.join(m for x in mats for m in x.markers if m in self.helpers)})"
+                   if any(m in self.helpers for x in mats for m in x.markers) else ""),
                 "marker_diameter": round(self.d, 3),
                 "picture": {"rows": self.picture[0], "cols": self.picture[1]},
                 "defaults": {"lattice": self.lattice, "spacing": self.spacing,
@@ -565,7 +610,12 @@ class _Designer:
         return doc, parse_plan(doc)
 
     def finish(self, mx: _Matrix, e: dict) -> None:
-        if mx.anchor != "fixed":
+        if mx.anchor in self.helpers:
+            # the reference is the helper's first white point, not its centre: its whole
+            # streak is left out by its exclusion area instead (3.5)
+            if mx.anchor not in mx.exclude:
+                mx.exclude.insert(0, mx.anchor)
+        elif mx.anchor != "fixed":
             e["clear_anchor"] = True
         if mx.exclude:
             e["exclude"] = list(mx.exclude)
@@ -602,10 +652,24 @@ class _Designer:
         return float(np.nanmin(dist)) / self.d if np.isfinite(dist).any() else math.inf
 
 
+def _check_helpers(helpers, names) -> tuple[str, ...]:
+    if isinstance(helpers, str):
+        raise TypeError(f"helpers must be a sequence of marker names, got the string {helpers!r}")
+    helpers = tuple(helpers)
+    bad = [h for h in helpers if h not in names]
+    if bad:
+        raise ValueError(f"helpers {', '.join(map(repr, bad))} are not markers of the trace "
+                         f"(it has {', '.join(names)})")
+    if len(set(helpers)) != len(helpers):
+        raise ValueError(f"helpers names a marker twice: {helpers!r}")
+    return helpers
+
+
 def design_plan(truth, names, *, costs, fields=None, diameter: float = 10.24,
                 picture: tuple[int, int] = PICTURE_SHAPE, aspect: float = FIELD_ASPECT,
                 lattice: str = "hexagonal", spacing: float | None = None, margin: float = 0.25,
-                budget_ns: int = 20_000_000, name: str = "designed") -> Design:
+                budget_ns: int = 20_000_000, name: str = "designed",
+                helpers: Sequence[str] = ()) -> Design:
     """Design a search plan for the markers of a trace.
 
     Parameters
@@ -629,6 +693,11 @@ def design_plan(truth, names, *, costs, fields=None, diameter: float = 10.24,
     budget_ns : int
         The field's time (> 0).
     name : str
+    helpers : sequence of str
+        Markers of ``names`` the plan may use as helpers (3.8, Fig. 7): found by their first
+        white point, never reported, never required.  Each is tried where it would split a
+        long link, and kept only when the plan's worst case falls while every other marker is
+        named right as often (up to 99 %).
 
     Returns
     -------
@@ -655,18 +724,88 @@ def design_plan(truth, names, *, costs, fields=None, diameter: float = 10.24,
     if isinstance(budget_ns, bool) or not isinstance(budget_ns, int) or budget_ns <= 0:
         raise ValueError(f"budget_ns must be a whole number > 0, got {budget_ns!r}")
     truth, names = _check_fields(fields, truth, names)
+    helpers = _check_helpers(helpers, names)
     des = _Designer(truth, names, float(diameter), tuple(picture), aspect, lattice,
-                    float(spacing), float(margin), costs, fields, name)
+                    float(spacing), float(margin), costs, fields, name, helpers)
     if not des.markers:
         raise ValueError("truth: no marker is visible in any field; nothing to design for")
 
-    before: set = set()
+    judge = _Judge(fields, truth, names, costs, budget_ns)
+    return _finish(des, _design(des, _State(), judge, budget_ns), budget_ns)
+
+
+@dataclass(frozen=True)
+class _State:
+    """What the designer chose beyond the measured motion: one point of the search.
+
+    ``before`` = {(first, later)} orders the chain; ``margins`` and ``exclusion`` are
+    per-marker margins and exclusion radii (marker diameters); ``extra_exclude`` adds
+    excluded markers; ``groups`` finds a later marker in an earlier one's matrix;
+    ``helpers`` are the helper markers in use; ``anchors`` forces links.  Every field is a
+    sorted tuple, so two equal states are equal values.
+    """
+
+    before: frozenset = frozenset()
+    margins: tuple = ()
+    exclusion: tuple = ()
+    extra_exclude: tuple = ()
+    groups: tuple = ()
+    helpers: frozenset = frozenset()
+    anchors: tuple = ()
+
+    def get(self, what: str) -> dict:
+        return dict(getattr(self, what))
+
+    def put(self, what: str, key, value) -> "_State":
+        d = self.get(what)
+        if value is None:
+            d.pop(key, None)
+        else:
+            d[key] = value
+        return replace(self, **{what: tuple(sorted(d.items()))})
+
+
+class _Judge:
+    """Runs plans on the trace's fields (:func:`evaluate_plan`), counting the runs."""
+
+    def __init__(self, fields, truth, names, costs, budget_ns, limit: int | None = None) -> None:
+        self.fields, self.truth, self.names = fields, truth, names
+        self.costs, self.budget_ns = costs, budget_ns
+        self.limit = limit
+        self.runs = 0
+        self._seen: dict[str, Evaluation] = {}
+
+    @property
+    def left(self) -> bool:
+        return self.fields is not None and (self.limit is None or self.runs < self.limit)
+
+    def __call__(self, plan: Plan, doc: dict | None = None) -> Evaluation:
+        key = repr(doc) if doc is not None else None
+        if key is not None and key in self._seen:
+            return self._seen[key]
+        ev = evaluate_plan(plan, self.fields, self.truth, self.names, self.costs, self.budget_ns)
+        self.runs += 1
+        if key is not None:
+            self._seen[key] = ev
+        return ev
+
+
+@dataclass
+class _Built:
+    state: _State
+    pairs: dict
+    mats: list
+    doc: dict
+    plan: Plan
+    ev: Evaluation | None
+
+
+def _layout(des: _Designer, st: _State) -> _Built:
+    """The chain for ``st``, with the later markers a matrix can touch moved before it."""
+    before = set(st.before)
     pairs: dict[tuple[str, str], float] = {}
-    margins: dict[str, float] = {}
-    exclusion: dict[str, float] = {}
-    extra_exclude: dict[str, set] = {}
-    for _ in range(len(des.markers) ** 2 + 1):
-        mats, doc, plan = _assemble(des, before, margins, exclusion, extra_exclude, (), pairs)
+    for _ in range(len(des.markers + des.helpers) ** 2 + 1):
+        mats, doc, plan = _assemble(des, replace(st, before=frozenset(before)))
         # later markers a matrix can touch go first, unless that makes a cycle
         changed = False
         order = [m for s in plan.matrices for m in s.markers]
@@ -682,90 +821,142 @@ def design_plan(truth, names, *, costs, fields=None, diameter: float = 10.24,
                 changed = True
         if not changed:
             break
-    ev = evaluate_plan(plan, fields, truth, names, costs, budget_ns) if fields is not None else None
+    return _Built(replace(st, before=frozenset(before)), pairs, mats, doc, plan, None)
+
+
+def _build(des: _Designer, st: _State, pairs: dict, judge: "_Judge") -> _Built:
+    mats, doc, plan = _assemble(des, st)
+    return _Built(st, pairs, mats, doc, plan, judge(plan, doc))
+
+
+def _flip(built: _Built, a: str, b: str) -> _State:
+    order = [m for s in built.plan.matrices for m in s.markers]
+    first, second = (a, b) if order.index(a) < order.index(b) else (b, a)
+    return replace(built.state, before=(built.state.before - {(first, second)})
+                   | {(second, first)})
+
+
+def _design(des: _Designer, st: _State, judge: "_Judge", budget_ns: int) -> _Built:
+    """Lay out, judge and repair from ``st``; then helpers; then fit the budget."""
+    cur = _layout(des, st)
+    if not judge.left:
+        cur.ev = judge(cur.plan, cur.doc) if judge.fields is not None else None
+        return cur
+    cur = _settle(des, cur, judge)
+    cur = _try_helpers(des, cur, judge)
+    return _narrow(des, cur, judge, budget_ns)
+
+
+def _settle(des: _Designer, cur: _Built, judge: "_Judge") -> _Built:
+    """Judge ``cur``, both orders of each close pair, then repair one change at a time."""
+    cur.ev = judge(cur.plan, cur.doc)
     # a close pair: which goes first along the chain is decided by judging both orders
-    for a, b in sorted(pairs) if fields is not None else ():
-        order = [m for s in plan.matrices for m in s.markers]
-        first, second = (a, b) if order.index(a) < order.index(b) else (b, a)
-        flipped = (before - {(first, second)}) | {(second, first)}
-        mats2, doc2, plan2 = _assemble(des, flipped, margins, exclusion, extra_exclude, (), pairs)
-        ev2 = evaluate_plan(plan2, fields, truth, names, costs, budget_ns)
-        if _better(ev2, ev):
-            before, mats, doc, plan, ev = flipped, mats2, doc2, plan2, ev2
-    state = (margins, exclusion, extra_exclude, ())
-    for _ in range(_REPAIRS if fields is not None else 0):
+    for a, b in sorted(cur.pairs):
+        if not judge.left:
+            break
+        nxt = _build(des, _flip(cur, a, b), cur.pairs, judge)
+        if _better(nxt.ev, cur.ev):
+            cur = nxt
+    for _ in range(_REPAIRS):
         improved = False
-        for tweak in _tweaks(des, plan, ev, *state):
-            mats2, doc2, plan2 = _assemble(des, before, *tweak, pairs)
-            ev2 = evaluate_plan(plan2, fields, truth, names, costs, budget_ns)
-            if _better(ev2, ev):
-                state, mats, doc, plan, ev = tweak, mats2, doc2, plan2, ev2
-                improved = True
+        for st in _tweaks(des, cur.plan, cur.ev, cur.state):
+            if not judge.left:
+                return cur
+            nxt = _build(des, st, cur.pairs, judge)
+            if _better(nxt.ev, cur.ev):
+                cur, improved = nxt, True
                 break
         if not improved:
             break
-    # over the budget: narrow the margins of the dearest matrices while every marker is still
-    # named as well as the target (or as before, when that was below it)
-    while fields is not None and ev.worst_ms * 1e6 > budget_ns:
-        floor = {m: min(_TARGET, st["correct_rate"]) for m, st in ev.markers.items()
-                 if st["correct_rate"] is not None}
-        chk = check_plan(plan)
-        ns = _cost(costs)
+    return cur
+
+
+def _keeps(new: Evaluation, old: Evaluation) -> bool:
+    """Whether ``new`` names every marker at least as well as ``old`` (or the target)."""
+    return all((new.markers[m]["correct_rate"] or 0) >= min(_TARGET, st["correct_rate"])
+               for m, st in old.markers.items() if st["correct_rate"] is not None)
+
+
+def _try_helpers(des: _Designer, cur: _Built, judge: "_Judge") -> _Built:
+    """Each helper of the trace in turn (3.8): kept when it lowers the worst case and every
+    marker stays named as well."""
+    for h in des.helpers:
+        if h in cur.state.helpers or not judge.left:
+            continue
+        trial = _layout(des, replace(cur.state, helpers=cur.state.helpers | {h}))
+        if h not in trial.plan.all_markers:
+            continue           # nothing would anchor on it
+        trial = _settle(des, trial, judge)
+        if trial.ev.worst_ms < cur.ev.worst_ms and _keeps(trial.ev, cur.ev) and \
+                trial.ev.min_correct >= min(_TARGET, cur.ev.min_correct):
+            cur = trial
+    return cur
+
+
+def _narrow(des: _Designer, cur: _Built, judge: "_Judge", budget_ns: int) -> _Built:
+    """Over the budget: narrow the margins of the dearest matrices while every marker is
+    still named as well as the target (or as before, when that was below it)."""
+    ns = _cost(des.costs)
+    while cur.ev.worst_ms * 1e6 > budget_ns and judge.left:
+        chk = check_plan(cur.plan)
         dear = sorted(chk.matrices, key=lambda mc: -sum(n * ns(op) for op, n in mc.counts.items()))
         done = False
         for mc in dear:
             m = mc.markers[0]
-            mg = state[0].get(m, des.margin)
-            if mg <= 0:
+            mg = cur.state.get("margins").get(m, des.margin)
+            if mg <= 0 or not judge.left:
                 continue
-            tweak = ({**state[0], m: max(0.0, mg - _MARGIN_STEP / 2)}, *state[1:])
-            mats2, doc2, plan2 = _assemble(des, before, *tweak, pairs)
-            ev2 = evaluate_plan(plan2, fields, truth, names, costs, budget_ns)
-            if ev2.worst_ms < ev.worst_ms and all(
-                    (ev2.markers[m]["correct_rate"] or 0) >= f for m, f in floor.items()):
-                state, mats, doc, plan, ev = tweak, mats2, doc2, plan2, ev2
-                done = True
+            nxt = _build(des, cur.state.put("margins", m, max(0.0, mg - _MARGIN_STEP / 2)),
+                         cur.pairs, judge)
+            if nxt.ev.worst_ms < cur.ev.worst_ms and _keeps(nxt.ev, cur.ev):
+                cur, done = nxt, True
                 break
         if not done:
             break
-    return _finish(des, mats, doc, plan, ev, pairs, budget_ns)
+    return cur
 
 
-def _tweaks(des: _Designer, plan: Plan, ev: Evaluation, margins, exclusion, extra_exclude,
-            groups):
+def _tweaks(des: _Designer, plan: Plan, ev: Evaluation, st: _State):
     """Changes worth judging for the markers not always named right, one at a time.
 
     Missed while its anchor was found: a wider margin, or (when it excludes a neighbour, whose
-    area may swallow it) a smaller exclusion area.  Found in an earlier marker's place: that
+    area may swallow it) a smaller exclusion area.  Missed because its anchor, a helper, was
+    not found: a wider margin for the helper.  Found in an earlier marker's place: that
     marker excluded, or a larger exclusion area.  Found in a later marker's place: a narrower
     margin, or both found in one matrix and named by their expected places (3.5).
     """
     order = [m for s in plan.matrices for m in s.markers]
     spec = {m: s for s in plan.matrices for m in s.markers}
-    for m, st in ev.markers.items():
-        if st["correct_rate"] is None or st["correct_rate"] >= 1.0:
+    margins, exclusion = st.get("margins"), st.get("exclusion")
+    extra = {m: set(q) for m, q in st.extra_exclude}
+    for m, stm in ev.markers.items():
+        if stm["correct_rate"] is None or stm["correct_rate"] >= 1.0:
             continue
-        missed = st["visible"] - st["found"] - ev.anchor_lost.get(m, 0)
+        missed = stm["visible"] - stm["found"] - ev.anchor_lost.get(m, 0)
         mg, ex = margins.get(m, des.margin), exclusion.get(m, 1.0)
+        a = spec[m].anchor
+        if ev.anchor_lost.get(m, 0) and a in des.helpers:
+            ag = margins.get(a, des.margin)
+            if ag + _MARGIN_STEP <= MARGIN_RANGE[1]:
+                yield st.put("margins", a, ag + _MARGIN_STEP)
         if missed > 0 and mg + _MARGIN_STEP <= MARGIN_RANGE[1]:
-            yield ({**margins, m: mg + _MARGIN_STEP}, exclusion, extra_exclude, groups)
+            yield st.put("margins", m, mg + _MARGIN_STEP)
         if missed > 0 and spec[m].exclude and ex - 0.2 >= _EXCL_MIN:
-            yield (margins, {**exclusion, m: round(ex - 0.2, 2)}, extra_exclude, groups)
+            yield st.put("exclusion", m, round(ex - 0.2, 2))
         for q in ev.confused.get(m, {}):
             if q not in order:
                 continue
             if order.index(q) > order.index(m):
                 if mg > 0:
-                    yield ({**margins, m: max(0.0, mg - _MARGIN_STEP)}, exclusion,
-                           extra_exclude, groups)
-                if len(spec[m].markers) == 1 and len(spec[q].markers) == 1:
-                    yield (margins, exclusion, extra_exclude, (*groups, (m, q)))
+                    yield st.put("margins", m, max(0.0, mg - _MARGIN_STEP))
+                if len(spec[m].markers) == 1 and len(spec[q].markers) == 1 and \
+                        q not in des.helpers:
+                    yield replace(st, groups=(*st.groups, (m, q)))
                 continue
-            if q not in extra_exclude.get(m, set()):
-                yield (margins, exclusion,
-                       {**extra_exclude, m: extra_exclude.get(m, set()) | {q}}, groups)
+            if q not in extra.get(m, set()):
+                yield st.put("extra_exclude", m, tuple(sorted(extra.get(m, set()) | {q})))
             elif ex + 0.1 <= _EXCL_MAX:
-                yield (margins, {**exclusion, m: round(ex + 0.1, 2)}, extra_exclude, groups)
+                yield st.put("exclusion", m, round(ex + 0.1, 2))
 
 
 def _better(a: Evaluation, b: Evaluation) -> bool:
@@ -791,11 +982,13 @@ def _reaches(before: set, a: str, b: str) -> bool:
     return False
 
 
-def _assemble(des: _Designer, before, margins, exclusion, extra_exclude, groups, pairs):
-    links = des.chain(before)
+def _assemble(des: _Designer, st: _State):
+    links = des.chain(st.before, st.helpers, dict(st.anchors))
+    margins, exclusion = st.get("margins"), st.get("exclusion")
+    extra_exclude = {m: set(q) for m, q in st.extra_exclude}
     mats = [_Matrix([m], a, margins.get(m, des.margin),
                      exclusion_radius=exclusion.get(m, 1.0)) for m, a in links]
-    for first, second in groups:        # found together, at the place of the first
+    for first, second in st.groups:        # found together, at the place of the first
         at = {mx.markers[0]: mx for mx in mats if len(mx.markers) == 1}
         if first in at and second in at:
             at[first].markers.append(second)
@@ -815,7 +1008,8 @@ def _assemble(des: _Designer, before, margins, exclusion, extra_exclude, groups,
     return mats, doc, plan
 
 
-def _finish(des: _Designer, mats, doc, plan, ev, pairs, budget_ns) -> Design:
+def _finish(des: _Designer, built: _Built, budget_ns) -> Design:
+    mats, doc, plan, ev, pairs = built.mats, built.doc, built.plan, built.ev, built.pairs
     chk = check_plan(plan)
     ns = _cost(des.costs)
     per = [(mc.name, sum(n * ns(op) for op, n in mc.counts.items()) / 1e6) for mc in chk.matrices]
@@ -830,6 +1024,13 @@ def _finish(des: _Designer, mats, doc, plan, ev, pairs, budget_ns) -> Design:
               f"least; each next link is the cheapest in lattice points).",
               f"Static worst case {worst / 1e6:.2f} ms of {budget_ns / 1e6:g} ms: "
               f"{'fits' if fits else 'DOES NOT FIT'}."]
+    used = [m for mx in mats for m in mx.markers if m in des.helpers]
+    if used:
+        header.append(f"Helpers (3.8, Fig. 7): {', '.join(used)}, markers the trace carries "
+                      f"that no plan marker needs; each is found by its first white point (no "
+                      f"centre computed, not reported) and anchors the next link, which splits "
+                      f"a long link's large matrix into two smaller ones. Kept because the "
+                      f"worst case fell with every marker named as well.")
     if ev is not None:
         header.append("Judged on the trace's fields: " + ", ".join(
             f"{m} {100 * st['correct_rate']:.1f} %" for m, st in ev.markers.items()
@@ -842,6 +1043,9 @@ def _finish(des: _Designer, mats, doc, plan, ev, pairs, budget_ns) -> Design:
     notes = {}
     for i, mx in enumerate(mats):
         lines = list(mx.note)
+        if mx.markers[0] in des.helpers:
+            lines.append(f"helper {mx.markers[0]}: its first white point anchors "
+                         + ", ".join(x.markers[0] for x in mats if x.anchor == mx.markers[0]))
         for q in mx.exclude:
             lines.append(f"exclude {q}: its streak can lie on this matrix's points (measured on "
                          f"the true centres, or a find in its place when judged)")
@@ -852,7 +1056,8 @@ def _finish(des: _Designer, mats, doc, plan, ev, pairs, budget_ns) -> Design:
     text = plan_toml(doc, header, notes)
     cut = tuple(sorted(per, key=lambda x: -x[1])) if not fits else ()
     return Design(plan, text, ev, tuple(m for mx in mats for m in mx.markers),
-                  tuple((a, b, d) for (a, b), d in sorted(pairs.items())), cut, fits)
+                  tuple((a, b, d) for (a, b), d in sorted(pairs.items())), cut, fits,
+                  tuple(used))
 
 
 # -- optimising ----------------------------------------------------------------------------
@@ -860,7 +1065,6 @@ def _finish(des: _Designer, mats, doc, plan, ev, pairs, budget_ns) -> Design:
 _SIZE_KEYS = ("height", "width", "length", "max_distance", "inner_radius", "outer_radius",
               "angle")
 _SCALES = (0.8, 0.9, 1.1, 1.25)
-_MARGINS = (0.0, 0.25, 0.5)
 
 
 @dataclass(frozen=True)
@@ -921,20 +1125,34 @@ def _relattice(doc: dict, kind: str, spacing: float) -> dict:
     return out
 
 
+EVALUATIONS_RANGE = (10, 5000)
+"""Sane range of the number of plans :func:`optimise_plan` may judge on the trace."""
+
+
 def optimise_plan(plan: Plan, truth, names, *, fields, costs, doc: dict | None = None,
                   diameter: float = 10.24, objective: str = "worst-ms", min_correct: float = 0.99,
-                  budget_ns: int = 20_000_000, name: str = "optimised") -> Optimised:
+                  budget_ns: int = 20_000_000, name: str = "optimised", helpers: Sequence[str] = (),
+                  evaluations: int = 300, progress: Callable | None = None) -> Optimised:
     """Search a plan's parameters, judging every candidate on the trace's fields.
 
-    Candidates: the plan itself; its sizes scaled by 0.8, 0.9, 1.1 and 1.25 on its own lattice
-    and on the other lattice at its covering limit (when its TOML ``doc`` is given); and plans
-    designed afresh (:func:`design_plan`, which chooses order, anchors and shapes) for each
-    lattice at its covering limit and at 0.8 of it, with margins 0, 0.25 and 0.5 d.
+    First the plan as given and its sizes scaled by 0.8, 0.9, 1.1 and 1.25 (on its own
+    lattice and on the other at its covering limit, when its TOML ``doc`` is given).  Then a
+    local search (coordinate descent, first improvement) from the plan :func:`design_plan`
+    makes on each lattice at its covering limit: one change at a time -- one matrix's margin
+    up or down by 1/8 d, the margin of every matrix, the spacing x0.9 or back, the other
+    lattice, the order of a close pair, another anchor for a marker, a helper taken or
+    dropped, an exclusion radius +-0.1 d -- each judged on every field
+    (:func:`evaluate_plan`), kept when it ranks better, until no change does or
+    ``evaluations`` plans have been judged.  A plan ranks better when it meets
+    ``min_correct`` within the budget and is faster (by ``objective``); short of that, when it
+    meets ``min_correct`` and its worst case is lower; short of that, when its worst marker is
+    named right more often.  The search is deterministic: the changes are tried in a fixed
+    order.
 
     Parameters
     ----------
     plan : Plan
-    truth, names, fields, costs, diameter
+    truth, names, fields, costs, diameter, helpers
         As :func:`design_plan`.
     doc : dict, optional
         The plan's TOML document (for scaled variants).
@@ -943,6 +1161,12 @@ def optimise_plan(plan: Plan, truth, names, *, fields, costs, doc: dict | None =
         0..1: every marker's correct rate must reach it.
     budget_ns : int
     name : str
+    evaluations : int
+        Most plans judged on the trace, in :data:`EVALUATIONS_RANGE` (10..5000); a plan judged
+        once is not judged again.
+    progress : callable, optional
+        Called as ``progress(judged, evaluations, best)`` after each judgement (``best`` the
+        best :class:`Candidate` so far), for a front end to report a long run.
 
     Returns
     -------
@@ -954,14 +1178,39 @@ def optimise_plan(plan: Plan, truth, names, *, fields, costs, doc: dict | None =
         raise ValueError(f"min_correct must lie in 0..1, got {min_correct!r}")
     if isinstance(budget_ns, bool) or not isinstance(budget_ns, int) or budget_ns <= 0:
         raise ValueError(f"budget_ns must be a whole number > 0, got {budget_ns!r}")
+    if isinstance(evaluations, bool) or not isinstance(evaluations, int) or \
+            not EVALUATIONS_RANGE[0] <= evaluations <= EVALUATIONS_RANGE[1]:
+        raise ValueError(f"evaluations must be a whole number in {EVALUATIONS_RANGE[0]}.."
+                         f"{EVALUATIONS_RANGE[1]}, got {evaluations!r}")
     truth, names = _check_fields(fields, truth, names)
+    helpers = _check_helpers(helpers, names)
+    budget_ms = budget_ns / 1e6
+    obj = (lambda e: e.worst_ms) if objective == "worst-ms" else (lambda e: e.mean_ms)
+
+    def rank(e: Evaluation) -> tuple:
+        if e.min_correct >= min_correct and e.worst_ms <= budget_ms:
+            return (0, obj(e), e.worst_ms)
+        if e.min_correct >= min_correct:
+            return (1, e.worst_ms, obj(e))
+        return (2, -round(e.min_correct, 6), e.worst_ms)
+
     cands: list[Candidate] = []
+    best: list = [None]
 
-    def judge(label: str, p: Plan, text: str) -> None:
-        cands.append(Candidate(label, p, text, evaluate_plan(p, fields, truth, names, costs,
-                                                             budget_ns)))
+    def note(c: Candidate) -> None:
+        cands.append(c)
+        if best[0] is None or rank(c.evaluation) < rank(best[0].evaluation):
+            best[0] = c
+        if progress is not None:
+            progress(judge.runs, evaluations, best[0])
 
-    judge(f"{plan.name} as given", plan, plan_toml(doc) if doc else "")
+    judge = _Judge(fields, truth, names, costs, budget_ns, limit=evaluations)
+
+    def given(label: str, p: Plan, text: str, d: dict | None) -> None:
+        if judge.left:
+            note(Candidate(label, p, text, judge(p, d)))
+
+    given(f"{plan.name} as given", plan, plan_toml(doc) if doc else "", doc)
     if doc is not None:
         kinds = {s.lattice.kind for s in plan.matrices}
         for kind, limit in LATTICE_LIMITS.items():
@@ -972,36 +1221,120 @@ def optimise_plan(plan: Plan, truth, names, *, fields, costs, doc: dict | None =
                     p = parse_plan(d)
                 except ValueError:
                     continue
-                judge(f"{plan.name} x{s:g} {kind}", p,
+                given(f"{plan.name} x{s:g} {kind}", p,
                       plan_toml(d, [f"{name}: {plan.name}'s sizes x {s:g} on the {kind} "
-                                    f"lattice, chosen by fir-rig plan optimise"]))
+                                    f"lattice, chosen by fir-rig plan optimise"]), d)
+
+    def designer(kind: str, spacing: float, margin: float) -> _Designer:
+        return _Designer(truth, names, float(diameter), tuple(plan.picture), plan.aspect, kind,
+                         float(spacing), float(margin), costs, fields, name, helpers)
+
+    made: dict[int, tuple] = {}      # id(candidate) -> (designer, built), to write it
+
+    def judged(label: str, des: _Designer, b: _Built) -> Candidate:
+        c = Candidate(label, b.plan, plan_toml(b.doc), b.ev)
+        made[id(c)] = (des, b)
+        note(c)
+        return c
+
+    def label_of(des: _Designer, what: str) -> str:
+        return f"{des.lattice} {des.spacing:g} d margin {des.margin:g}: {what}"
+
     for kind, limit in LATTICE_LIMITS.items():
-        for sp in (limit, round(0.8 * limit, 3)):
-            for mg in _MARGINS:
-                des = design_plan(truth, names, costs=costs, fields=fields, diameter=diameter,
-                                  picture=plan.picture, aspect=plan.aspect, lattice=kind,
-                                  spacing=sp, margin=mg, budget_ns=budget_ns, name=name)
-                cands.append(Candidate(f"designed {kind} {sp:g} d margin {mg:g}", des.plan,
-                                       des.toml, des.evaluation))
-    key = (lambda c: c.evaluation.worst_ms) if objective == "worst-ms" else \
-        (lambda c: c.evaluation.mean_ms)
-    ranked = sorted(cands, key=lambda c: (key(c), -c.evaluation.min_correct))
+        if not judge.left:
+            break
+        des = designer(kind, limit, 0.25)
+        before = judge.runs
+        cur = _design(des, _State(), judge, budget_ns)
+        if cur.ev is None or judge.runs == before:
+            continue
+        c = judged(label_of(des, "designed"), des, cur)
+        improved = True
+        while improved and judge.left:
+            improved = False
+            for what, des2, trial in _moves(des, cur):
+                if not judge.left:
+                    break
+                try:
+                    b = trial()
+                except ValueError:
+                    continue       # a change that leaves a matrix without a point
+                b.ev = judge(b.plan, b.doc)
+                c2 = judged(label_of(des2, what), des2, b)
+                if rank(c2.evaluation) < rank(c.evaluation):
+                    des, cur, c, improved = des2, b, c2, True
+                    break
+    ranked = sorted(cands, key=lambda c: (obj(c.evaluation), -c.evaluation.min_correct))
     frontier, top = [], -1.0
     for c in ranked:
         if c.evaluation.min_correct > top:
             frontier.append(c)
             top = c.evaluation.min_correct
-    budget_ms = budget_ns / 1e6
-    good = [c for c in ranked if c.evaluation.worst_ms <= budget_ms
-            and c.evaluation.min_correct >= min_correct]
-    right = [c for c in ranked if c.evaluation.min_correct >= min_correct]
-    if good:
-        best = good[0]
-    elif right:
-        best = right[0]       # names every marker right, but over the budget: the fastest
-    else:
-        best = max(ranked, key=lambda c: (c.evaluation.min_correct, -key(c)))
-        if best not in frontier:
-            frontier.append(best)
-            frontier.sort(key=key)
-    return Optimised(tuple(cands), tuple(frontier), best, bool(good))
+    win = best[0]
+    if id(win) in made:            # written with the designer's comments
+        des, b = made[id(win)]
+        win = Candidate(win.label, win.plan, _finish(des, b, budget_ns).toml, win.evaluation)
+    if not any(c.plan is win.plan for c in frontier):
+        frontier.append(win)
+        frontier.sort(key=lambda c: obj(c.evaluation))
+    frontier = [win if c.plan is win.plan else c for c in frontier]
+    meets = win.evaluation.min_correct >= min_correct and win.evaluation.worst_ms <= budget_ms
+    return Optimised(tuple(cands), tuple(frontier), win, bool(meets))
+
+
+def _moves(des: _Designer, cur: _Built):
+    """The changes the optimiser tries from ``cur``, in a fixed order: (label, designer,
+    a function that builds the changed plan)."""
+    st = cur.state
+    margins = st.get("margins")
+    chain = [(s.markers[0], s.anchor) for s in cur.plan.matrices]
+    step = _MARGIN_STEP / 2
+
+    def same(s2: _State):
+        return lambda: _Built(s2, cur.pairs, *_assemble(des, s2), None)
+
+    def fresh(d2: _Designer, s2: _State):
+        return lambda: _layout(d2, s2)
+
+    for m, _ in chain:
+        mg = margins.get(m, des.margin)
+        for v in (mg - step, mg + step):
+            if MARGIN_RANGE[0] <= v <= MARGIN_RANGE[1]:
+                yield f"{m} margin {v:g} d", des, same(st.put("margins", m, v))
+    for v in (des.margin - step, des.margin + step):
+        if MARGIN_RANGE[0] <= v <= MARGIN_RANGE[1]:
+            d2 = _Designer(des.truth, des.names, des.d, des.picture, des.aspect, des.lattice,
+                           des.spacing, v, des.costs, des.fields, des.name, tuple(des.helpers))
+            yield f"every margin {v:g} d", d2, fresh(d2, st)
+    limit = LATTICE_LIMITS[des.lattice]
+    for sp in (round(des.spacing * 0.9, 3), min(limit, round(des.spacing / 0.9, 3))):
+        if SPACING_MIN <= sp <= limit + 1e-9 and sp != des.spacing:
+            d2 = _Designer(des.truth, des.names, des.d, des.picture, des.aspect, des.lattice,
+                           sp, des.margin, des.costs, des.fields, des.name, tuple(des.helpers))
+            yield f"spacing {sp:g} d", d2, fresh(d2, st)
+    other = next(k for k in LATTICE_LIMITS if k != des.lattice)
+    d2 = _Designer(des.truth, des.names, des.d, des.picture, des.aspect, other,
+                   min(des.spacing, LATTICE_LIMITS[other]), des.margin, des.costs, des.fields,
+                   des.name, tuple(des.helpers))
+    yield f"{other} lattice", d2, fresh(d2, st)
+    for a, b in sorted(cur.pairs):
+        yield f"{a} / {b} order flipped", des, same(_flip(cur, a, b))
+    done = []
+    for m, a in chain:
+        if done and m in des.markers:
+            alts = sorted((x for x in ["fixed"] + done if x != a),
+                          key=lambda x: (des.est_points(m, x, des.margin), x))[:2]
+            for x in alts:
+                yield f"{m} anchored on {x}", des, fresh(des, st.put("anchors", m, x))
+        done.append(m)
+    for h in des.helpers:
+        s2 = replace(st, helpers=st.helpers ^ {h})
+        yield f"helper {h} {'dropped' if h in st.helpers else 'taken'}", des, fresh(des, s2)
+    exclusion = st.get("exclusion")
+    for spec in cur.plan.matrices:
+        if spec.exclude:
+            m = spec.markers[0]
+            ex = exclusion.get(m, 1.0)
+            for v in (round(ex - 0.1, 2), round(ex + 0.1, 2)):
+                if _EXCL_MIN <= v <= _EXCL_MAX:
+                    yield f"{m} exclusion {v:g} d", des, same(st.put("exclusion", m, v))

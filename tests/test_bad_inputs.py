@@ -363,6 +363,14 @@ CASES: list[Case] = [
       {"t.npz": bad_trace(_set("scene.extra", float("nan")))}, ident="log: NaN, no old log"),
     # 3. numbers beyond their sane range: flags
     C("range", "run --seconds 1e300", "--seconds"),
+    C("range", "plan optimise gait6 --trace t.npz --out o.toml --evaluations 9", "--evaluations"),
+    C("range", "plan optimise gait6 --trace t.npz --out o.toml --evaluations 1e9",
+      "--evaluations"),
+    C("range", "plan optimise gait6 --trace t.npz --out o.toml --evaluations 10.5",
+      "--evaluations"),
+    C("message", "plan design --trace t.npz --out o.toml --helpers nobody", "--helpers"),
+    C("message", "plan design --trace t.npz --out o.toml --helpers heel,heel", "--helpers"),
+    C("message", "plan optimise gait6 --trace t.npz --out o.toml --helpers toe", "--helpers"),
     C("range", "run --seconds 1e9", "--seconds"),
     C("range", "run --plan gait6 --seconds 1e7", "--seconds"),
     C("range", "run --seconds 1 --seed 99999999999999999999999", "--seed"),
@@ -814,9 +822,12 @@ def test_help_shows_each_range():
     from fir.cli.main import build_parser
     parser = build_parser()
     shown = ""
+    sub = next(a for a in parser._actions if hasattr(a, "choices") and a.choices)
     for name in ("run", "gait", "import", "render", "reproduce"):
-        sub = next(a for a in parser._actions if hasattr(a, "choices") and a.choices)
         shown += sub.choices[name].format_help()
+    plan = sub.choices["plan"]
+    plan_sub = next(a for a in plan._actions if hasattr(a, "choices") and a.choices)
+    shown += plan_sub.choices["optimise"].format_help()
     for flag, r in FLAG_RANGES.items():
         if flag.startswith("--"):
             assert flag in shown and r.text() in " ".join(shown.split()), flag

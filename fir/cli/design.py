@@ -24,7 +24,7 @@ from vme_sim.video import FIELD_NS
 from ..design import (LATTICE_LIMITS, MARGIN_RANGE, SPACING_MIN, design_plan,
                       optimise_plan)
 from ..plan import builtin_plan_path, builtin_plans, load_plan
-from .common import UsageError, add_cost_option, cost_table, print_json
+from .common import UsageError, add_cost_option, cost_table, print_json, range_text, ranged
 from .fir_options import load_trace_scene
 
 __all__ = ["add_design_commands", "stored_fields"]
@@ -57,6 +57,7 @@ def add_design_commands(sub) -> None:
                    help=f"lattice spacing in marker diameters, {SPACING_MIN:g} up to the covering "
                         f"limit (square {LATTICE_LIMITS['square']:.3f}, hex "
                         f"{LATTICE_LIMITS['hexagonal']:.3f}; default the limit)")
+    _add_helpers(d)
     d.add_argument("--out", default="designed.toml", metavar="P.toml",
                    help="plan file to write (default designed.toml)")
     d.add_argument("--json", action="store_true", help="print the result as one JSON object")
@@ -80,12 +81,36 @@ def add_design_commands(sub) -> None:
     o.add_argument("--min-correct", type=float, default=0.99, metavar="R",
                    help="lowest correct rate accepted for every marker, 0..1 (default 0.99)")
     _add_budget(o)
+    _add_helpers(o)
+    o.add_argument("--evaluations", type=ranged("--evaluations"), default=300, metavar="N",
+                   help=f"most plans judged on the trace, {range_text('--evaluations')} "
+                        f"(default 300); progress goes to stderr")
     o.add_argument("--out", required=True, metavar="P2.toml", help="plan file to write")
     o.add_argument("--figure", default=None, metavar="F.png",
                    help="also draw the frontier (time against lowest correct rate)")
     o.add_argument("--json", action="store_true", help="print the result as one JSON object")
     add_cost_option(o)
     o.set_defaults(func=_optimise)
+
+
+def _add_helpers(p) -> None:
+    p.add_argument("--helpers", default="", metavar="M1,M2",
+                   help="markers of the trace the plan may use as helpers (3.8): found by "
+                        "their first white point, never reported; each is kept only where it "
+                        "lowers the worst case with every other marker named as well")
+
+
+def _helpers(args, scene) -> tuple[str, ...]:
+    names = tuple(h for h in (x.strip() for x in args.helpers.split(",")) if h)
+    bad = [h for h in names if h not in scene.marker_names]
+    if bad:
+        raise UsageError(f"--helpers: {', '.join(bad)} not among the trace's markers "
+                         f"({', '.join(scene.marker_names)})")
+    if len(set(names)) != len(names):
+        raise UsageError(f"--helpers: names a marker twice: {args.helpers}")
+    if len(names) >= len(scene.marker_names):
+        raise UsageError("--helpers: leaves no marker to track")
+    return names
 
 
 def _add_budget(p) -> None:
@@ -176,12 +201,13 @@ def _design(args: argparse.Namespace) -> int:
                          f"for the {kind} lattice, got {args.spacing:g}")
     _check_out("--out", args.out)
     scene = load_trace_scene(args.trace)
+    helpers = _helpers(args, scene)
     fields, truth = stored_fields(scene)
     name = Path(args.out).stem or "designed"
     try:
         des = design_plan(truth, scene.marker_names, costs=costs, fields=fields,
                           diameter=_diameter(scene), lattice=kind, spacing=args.spacing,
-                          margin=args.margin, budget_ns=budget, name=name)
+                          margin=args.margin, budget_ns=budget, name=name, helpers=helpers)
     except ValueError as exc:
         raise UsageError(f"--trace: {exc}") from None
     _write(args.out, des.toml)
@@ -189,6 +215,7 @@ def _design(args: argparse.Namespace) -> int:
     code = 0 if des.fits else 1
     if args.json:
         print_json({"out": str(args.out), "plan": des.plan.name, "chain": list(des.order),
+                    "helpers": list(des.helpers),
                     "fits": des.fits, "budget_ms": budget / _NS_PER_MS,
                     "close_pairs": [{"markers": [a, b], "closest_d": round(d, 3)}
                                     for a, b, d in des.close_pairs],
@@ -197,6 +224,8 @@ def _design(args: argparse.Namespace) -> int:
         return code
     w = sys.stdout.write
     w(f"wrote {args.out}: chain {' -> '.join(des.order)}\n")
+    for h in des.helpers:
+        w(f"  helper {h}: found by its first white point, not reported (3.8)\n")
     w(f"  worst case {ev.worst_ms:.2f} ms of {budget / _NS_PER_MS:g} ms -> "
       f"{'fits' if des.fits else 'DOES NOT FIT'}; on the trace's {ev.fields} fields "
       f"{ev.probes_mean:.1f} probes a field (max {ev.probes_max}), mean {ev.mean_ms:.2f} ms\n")
@@ -224,7 +253,8 @@ def _optimise(args: argparse.Namespace) -> int:
     except ValueError as exc:
         raise UsageError(str(exc)) from None
     scene = load_trace_scene(args.trace)
-    missing = [m for m in plan.markers if m not in scene.marker_names]
+    helpers = _helpers(args, scene)
+    missing = [m for m in plan.all_markers if m not in scene.marker_names]
     if missing:
         raise UsageError(f"PLAN: {plan.name} has markers {', '.join(missing)} that the trace "
                          f"lacks (it has {', '.join(scene.marker_names)})")
@@ -233,7 +263,8 @@ def _optimise(args: argparse.Namespace) -> int:
         res = optimise_plan(plan, truth, scene.marker_names, fields=fields, costs=costs, doc=doc,
                             diameter=_diameter(scene), objective=args.objective,
                             min_correct=args.min_correct, budget_ns=budget,
-                            name=Path(args.out).stem or "optimised")
+                            name=Path(args.out).stem or "optimised", helpers=helpers,
+                            evaluations=args.evaluations, progress=_progress())
     except ValueError as exc:
         raise UsageError(f"--trace: {exc}") from None
     _write(args.out, res.best.toml)
@@ -250,11 +281,11 @@ def _optimise(args: argparse.Namespace) -> int:
     w = sys.stdout.write
     w(f"{len(res.candidates)} candidates judged on {res.best.evaluation.fields} fields; frontier "
       f"(lowest correct rate of any marker against {args.objective}):\n")
-    w(f"  {'candidate':<34} {'worst ms':>9} {'mean ms':>8} {'probes':>7} {'lowest right':>13}\n")
+    w(f"  {'candidate':<52} {'worst ms':>9} {'mean ms':>8} {'probes':>7} {'lowest right':>13}\n")
     for c in res.frontier:
         e = c.evaluation
         mark = " <- written" if c is res.best else ""
-        w(f"  {c.label:<34} {e.worst_ms:>9.2f} {e.mean_ms:>8.2f} {e.probes_mean:>7.1f} "
+        w(f"  {c.label:<52} {e.worst_ms:>9.2f} {e.mean_ms:>8.2f} {e.probes_mean:>7.1f} "
           f"{100 * e.min_correct:>12.1f}%{mark}\n")
     e = res.best.evaluation
     w(f"wrote {args.out}: {res.best.label}, worst case {e.worst_ms:.2f} ms, lowest correct "
@@ -263,6 +294,21 @@ def _optimise(args: argparse.Namespace) -> int:
       f"{budget / _NS_PER_MS:g} ms\n")
     w("\n".join(_table_rows(e)) + "\n")
     return code
+
+
+def _progress():
+    """A callback that reports the search on stderr every 25 plans judged."""
+    last = [0]
+
+    def report(done: int, limit: int, best) -> None:
+        if done >= last[0] + 25 or done == limit:
+            last[0] = done
+            e = best.evaluation
+            sys.stderr.write(f"plan optimise: {done}/{limit} plans judged; best so far "
+                             f"{e.worst_ms:.2f} ms worst case, lowest correct rate "
+                             f"{100 * e.min_correct:.1f}%\n")
+            sys.stderr.flush()
+    return report
 
 
 def _plan_doc(text: str) -> dict:
