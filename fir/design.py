@@ -811,6 +811,8 @@ def _layout(des: _Designer, st: _State) -> _Built:
         order = [m for s in plan.matrices for m in s.markers]
         for i, spec in enumerate(plan.matrices):
             m = spec.markers[0]
+            if m in des.helpers:
+                continue       # it must come before what it anchors: judged, not reordered
             for q in order[order.index(m) + 1:]:
                 if (q, m) in before or des.touches(plan, i, q) == 0:
                     continue
