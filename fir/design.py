@@ -58,7 +58,8 @@ from .search import run_plan
 
 __all__ = ["Evaluation", "Design", "Candidate", "Optimised", "evaluate_plan", "design_plan",
            "optimise_plan", "worst_case_ns", "plan_toml", "LATTICE_LIMITS", "MARGIN_RANGE",
-           "SPACING_MIN", "EVALUATIONS_RANGE"]
+           "SPACING_MIN", "EVALUATIONS_RANGE", "Proposal", "rigid_partners", "propose_helpers",
+           "place_helper", "RIGID_TOLERANCE"]
 
 LATTICE_LIMITS: dict[str, float] = {"square": math.floor(SQUARE_LIMIT * 1000) / 1000,
                                      "hexagonal": math.floor(HEX_LIMIT * 1000) / 1000}
@@ -1060,6 +1061,114 @@ def _finish(des: _Designer, built: _Built, budget_ns) -> Design:
     return Design(plan, text, ev, tuple(m for mx in mats for m in mx.markers),
                   tuple((a, b, d) for (a, b), d in sorted(pairs.items())), cut, fits,
                   tuple(used))
+
+
+# -- helpers to stick on the body ------------------------------------------------------------
+
+RIGID_TOLERANCE = 0.25
+"""Largest change of distance (marker diameters) over a trace for two markers to count as one
+rigid segment seen from the side."""
+_HELPER_AT = (0.5, 0.75)   # how far towards the far marker a proposed helper sits
+
+
+@dataclass(frozen=True)
+class Proposal:
+    """A helper marker the lab could stick on the body: a fixed point of a rigid segment.
+
+    The segment is seen through two of its markers, ``anchor`` (the origin) and ``partner``
+    (the direction); the point sits at ``along`` (towards ``partner``) and ``across`` (to
+    its right, seen with the segment pointing down) in field lines, in the segment's own
+    frame, so it moves with the segment.  It is ``fraction`` of the way from ``anchor`` to
+    where ``toward`` (the marker of the dear link) lies in that frame, on average.
+    """
+
+    name: str
+    anchor: str
+    partner: str
+    toward: str
+    fraction: float
+    along: float
+    across: float
+
+    def describe(self) -> str:
+        """One sentence a lab can act on."""
+        return (f"{self.name}: a marker on the segment of {self.anchor} and {self.partner}, "
+                f"{self.along:.1f} field lines along {self.anchor} -> {self.partner} and "
+                f"{self.across:.1f} across (in the segment's own frame), "
+                f"{self.fraction:g} of the way from {self.anchor} towards where {self.toward} "
+                f"lies on average")
+
+
+def _frame(pos: np.ndarray, ia: int, ip: int, aspect: float):
+    """Origin (K, 2) and unit axes u, v (K, 2) of the segment of markers ``ia``, ``ip`` in
+    round units (rows, cols / aspect)."""
+    o = pos[:, ia] * np.array([1.0, 1.0 / aspect])
+    d = pos[:, ip] * np.array([1.0, 1.0 / aspect]) - o
+    u = d / np.hypot(d[:, 0], d[:, 1])[:, None]
+    v = np.stack([-u[:, 1], u[:, 0]], axis=1)
+    return o, u, v
+
+
+def rigid_partners(pos: np.ndarray, names, diameter: float, aspect: float) -> dict:
+    """{marker: [markers at a distance that varies by at most RIGID_TOLERANCE d]}.
+
+    ``pos`` (K, markers, 2) holds (row, col) in lines and pixels of ``aspect`` pixels a line
+    (NaN where hidden); pairs seen together in fewer than half the fields are left out.
+    """
+    out = {m: [] for m in names}
+    for i, a in enumerate(names):
+        for j, b in enumerate(names):
+            if i == j:
+                continue
+            d = pos[:, i] - pos[:, j]
+            dist = np.hypot(d[:, 0], d[:, 1] / aspect)
+            ok = np.isfinite(dist)
+            if ok.sum() >= max(2, pos.shape[0] // 2) and \
+                    float(dist[ok].max() - dist[ok].min()) <= RIGID_TOLERANCE * diameter:
+                out[a].append(b)
+    return out
+
+
+def propose_helpers(pos: np.ndarray, names, links, diameter: float, aspect: float,
+                    taken=()) -> list[Proposal]:
+    """Helpers to stick on the body for the dear ``links`` (marker, anchor), dearest first.
+
+    For each link whose anchor has a rigid partner (:func:`rigid_partners`), a point of the
+    anchor's segment at :data:`_HELPER_AT` of the way towards where the marker lies on
+    average in that segment's frame (3.8, Fig. 7: an extra marker between two far-apart
+    markers).  ``pos`` as :func:`rigid_partners`; ``taken`` names already in use.
+    """
+    partners = rigid_partners(pos, names, diameter, aspect)
+    idx = {m: i for i, m in enumerate(names)}
+    out, used = [], set(names) | set(taken)
+    for m, a in links:
+        if a == "fixed" or not partners.get(a):
+            continue
+        p = partners[a][0]
+        o, u, v = _frame(pos, idx[a], idx[p], aspect)
+        rel = pos[:, idx[m]] * np.array([1.0, 1.0 / aspect]) - o
+        along, across = np.sum(rel * u, axis=1), np.sum(rel * v, axis=1)
+        ok = np.isfinite(along) & np.isfinite(across)
+        if not ok.any():
+            continue
+        la, lc = float(np.median(along[ok])), float(np.median(across[ok]))
+        for t in _HELPER_AT:
+            name = f"{a}_{m}_{round(100 * t)}"
+            if name in used:
+                continue
+            used.add(name)
+            out.append(Proposal(name, a, p, m, t, t * la, t * lc))
+    return out
+
+
+def place_helper(pos: np.ndarray, names, prop: Proposal, aspect: float,
+                 scale: float = 1.0) -> np.ndarray:
+    """(K, 2) positions (row, col) of ``prop`` in ``pos``'s coordinates, NaN where its
+    segment is hidden; ``scale`` converts the proposal's field lines into ``pos``'s lines."""
+    o, u, v = _frame(pos, list(names).index(prop.anchor), list(names).index(prop.partner),
+                     aspect)
+    q = o + scale * (prop.along * u + prop.across * v)
+    return q * np.array([1.0, aspect])
 
 
 # -- optimising ----------------------------------------------------------------------------

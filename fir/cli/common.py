@@ -48,7 +48,7 @@ INPUT_OPTIONS: dict[str, str] = {"trace": "--trace", "plan": "--plan", "lut": "-
 """Options (argparse dest -> flag) of any command that name a file the command reads."""
 
 OUTPUT_OPTIONS: dict[str, str] = {"log": "--log", "out": "--out", "centres": "--centres",
-                                  "html": "--html"}
+                                  "html": "--html", "helper_trace": "--helper-trace"}
 """Options of any command that name a file or folder the command writes."""
 
 

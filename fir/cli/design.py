@@ -21,8 +21,13 @@ from vme_sim.digimax import Digimax
 from vme_sim.files import atomic_path, check_writable
 from vme_sim.video import FIELD_NS
 
-from ..design import (LATTICE_LIMITS, MARGIN_RANGE, SPACING_MIN, design_plan,
-                      optimise_plan)
+from vme_sim.scene.base import Blobs
+from vme_sim.scene.trace import TraceScene, make_trace, save_trace
+
+from ..check import check_plan
+from ..design import (LATTICE_LIMITS, MARGIN_RANGE, SPACING_MIN, design_plan, optimise_plan,
+                      place_helper, propose_helpers)
+from ..lattice import FIELD_ASPECT
 from ..plan import builtin_plan_path, builtin_plans, load_plan
 from .common import UsageError, add_cost_option, cost_table, print_json, range_text, ranged
 from .fir_options import load_trace_scene
@@ -60,6 +65,11 @@ def add_design_commands(sub) -> None:
     _add_helpers(d)
     d.add_argument("--out", default="designed.toml", metavar="P.toml",
                    help="plan file to write (default designed.toml)")
+    d.add_argument("--helper-trace", default=None, metavar="OUT.npz",
+                   help="also propose helper markers to stick on the body (a fixed point of a "
+                        "rigid segment, between its marker and a far one, 3.8); one that lowers "
+                        "the worst case is kept, and the trace with it added is written here "
+                        "(a new file: the trace given is never changed)")
     d.add_argument("--json", action="store_true", help="print the result as one JSON object")
     add_cost_option(d)
     d.set_defaults(func=_design)
@@ -200,22 +210,43 @@ def _design(args: argparse.Namespace) -> int:
         raise UsageError(f"--spacing: must lie in {SPACING_MIN:g}..{limit:.3f} marker diameters "
                          f"for the {kind} lattice, got {args.spacing:g}")
     _check_out("--out", args.out)
+    if args.helper_trace is not None:
+        _check_out("--helper-trace", args.helper_trace)
     scene = load_trace_scene(args.trace)
     helpers = _helpers(args, scene)
-    fields, truth = stored_fields(scene)
     name = Path(args.out).stem or "designed"
-    try:
-        des = design_plan(truth, scene.marker_names, costs=costs, fields=fields,
-                          diameter=_diameter(scene), lattice=kind, spacing=args.spacing,
-                          margin=args.margin, budget_ns=budget, name=name, helpers=helpers)
-    except ValueError as exc:
-        raise UsageError(f"--trace: {exc}") from None
-    _write(args.out, des.toml)
+
+    def design(sc, extra=(), filmed=None):
+        fields, truth = filmed or stored_fields(sc)
+        try:
+            return design_plan(truth, sc.marker_names, costs=costs, fields=fields,
+                               diameter=_diameter(sc), lattice=kind, spacing=args.spacing,
+                               margin=args.margin, budget_ns=budget, name=name,
+                               helpers=helpers + tuple(extra))
+        except ValueError as exc:
+            raise UsageError(f"--trace: {exc}") from None
+
+    des = design(scene)
+    stuck, trace_out = (), None
+    if args.helper_trace is not None:
+        des, stuck, trace_out = _stick_helpers(scene, des, design, costs)
+        if trace_out is not None:
+            save_trace(trace_out, args.helper_trace)
+    text = des.toml
+    if trace_out is not None:
+        text = "".join(f"# To stick on the body: {p.describe()}. The trace with it added: "
+                       f"{Path(args.helper_trace).name}; judge and run the plan on that trace.\n"
+                       for p in stuck) + text
+    _write(args.out, text)
     ev = des.evaluation
     code = 0 if des.fits else 1
     if args.json:
         print_json({"out": str(args.out), "plan": des.plan.name, "chain": list(des.order),
                     "helpers": list(des.helpers),
+                    "helpers_to_stick_on": [{"name": p.name, "where": p.describe()}
+                                            for p in stuck],
+                    "helper_trace": (str(args.helper_trace) if trace_out is not None
+                                     else None),
                     "fits": des.fits, "budget_ms": budget / _NS_PER_MS,
                     "close_pairs": [{"markers": [a, b], "closest_d": round(d, 3)}
                                     for a, b, d in des.close_pairs],
@@ -226,6 +257,13 @@ def _design(args: argparse.Namespace) -> int:
     w(f"wrote {args.out}: chain {' -> '.join(des.order)}\n")
     for h in des.helpers:
         w(f"  helper {h}: found by its first white point, not reported (3.8)\n")
+    for p in stuck:
+        w(f"  STICK A MARKER ON: {p.describe()}\n")
+    if trace_out is not None:
+        w(f"  wrote {args.helper_trace}: {args.trace} with that marker added ({args.trace} is "
+          f"unchanged); the plan is judged on it, so run it there\n")
+    elif args.helper_trace is not None:
+        w(f"  no helper to stick on lowered the worst case; {args.helper_trace} not written\n")
     w(f"  worst case {ev.worst_ms:.2f} ms of {budget / _NS_PER_MS:g} ms -> "
       f"{'fits' if des.fits else 'DOES NOT FIT'}; on the trace's {ev.fields} fields "
       f"{ev.probes_mean:.1f} probes a field (max {ev.probes_max}), mean {ev.mean_ms:.2f} ms\n")
@@ -237,6 +275,72 @@ def _design(args: argparse.Namespace) -> int:
         w("  to fit, cut the dearest matrices: " + ", ".join(f"{n} {ms:.2f} ms"
                                                            for n, ms in des.cut[:3]) + "\n")
     return code
+
+
+def _stick_helpers(scene, des, design, costs):
+    """Helpers proposed for the two dearest links, each judged on the trace with it added.
+
+    Returns (design, proposals kept, trace with them) -- the design given, (), None when no
+    proposal lowers the worst case with every marker named as well (up to 99 %).
+    """
+    tr = scene.trace
+    ns = costs.ns
+    chk = check_plan(des.plan)
+    dear = sorted(zip(des.plan.matrices, chk.matrices),
+                  key=lambda sm: -sum(n * ns(op) for op, n in sm[1].counts.items()))
+    links = [(s.markers[0], s.anchor) for s, _ in dear[:2]]
+    props = propose_helpers(tr.field_centres, tr.marker_names, links, _diameter(scene),
+                            FIELD_ASPECT)
+    best = (des, (), None)
+    old = des.evaluation
+    for prop in props:
+        t2 = _with_helpers(tr, [prop])
+        fields, truth = stored_fields(TraceScene(t2))
+        # as a helper (no centre: its first white point anchors the next link) and as a
+        # marker whose centre is found and reported (the paper's "can be omitted": may)
+        for d2 in (design(TraceScene(t2), [prop.name], (fields, truth)),
+                   design(TraceScene(t2), [], (fields, truth))):
+            e = d2.evaluation
+            if prop.name in d2.order and e.worst_ms < best[0].evaluation.worst_ms and \
+                    e.min_correct >= min(0.99, old.min_correct):
+                best = (d2, (prop,), t2)
+    return best
+
+
+def _with_helpers(tr, props):
+    """``tr`` with each proposal added as a marker (frame coordinates, the anchor's size and
+    brightness, visible where its segment's two markers are)."""
+    mk = tr.markers
+    names = tr.marker_names
+    fine = np.where(mk.visible[..., None], np.stack([mk.row, mk.col], -1), np.nan)
+    vis_f = tr.field_visible()
+    field = np.where(vis_f[..., None], np.stack([tr.field_row, tr.field_col], -1), np.nan)
+    cols = {k: [getattr(mk, k)] for k in ("row", "col", "diameter", "tilt_deg", "tilt_axis_deg",
+                                          "brightness", "visible")}
+    frow, fcol, fvis = [tr.field_row], [tr.field_col], [vis_f]
+    for p in props:
+        ia, ip = names.index(p.anchor), names.index(p.partner)
+        q = place_helper(fine, names, p, FIELD_ASPECT / 2, 2.0)      # frame lines: 2 a field line
+        seen = mk.visible[:, ia] & mk.visible[:, ip] & np.isfinite(q[:, 0])
+        cols["row"].append(np.where(seen, q[:, 0], np.nan)[:, None])
+        cols["col"].append(np.where(seen, q[:, 1], np.nan)[:, None])
+        cols["diameter"].append(mk.diameter[:, ia:ia + 1])
+        cols["tilt_deg"].append(np.zeros((len(seen), 1)))
+        cols["tilt_axis_deg"].append(np.zeros((len(seen), 1)))
+        cols["brightness"].append(mk.brightness[:, ia:ia + 1])
+        cols["visible"].append(seen[:, None])
+        qf = place_helper(field, names, p, FIELD_ASPECT / 2, 2.0)
+        ok = np.isfinite(qf[:, 0])
+        frow.append(np.where(ok, qf[:, 0], np.nan)[:, None])
+        fcol.append(np.where(ok, qf[:, 1], np.nan)[:, None])
+        fvis.append(ok[:, None])
+    new = tuple(names) + tuple(p.name for p in props)
+    markers = Blobs(**{k: np.concatenate(v, axis=1) for k, v in cols.items()}, names=new)
+    header = dict(tr.header, marker_names=list(new),
+                  helpers_added=[p.describe() for p in props])
+    return make_trace(header, tr.t_ns, markers, tr.extras, tr.field_t_ns,
+                      np.concatenate(frow, axis=1), np.concatenate(fcol, axis=1),
+                      np.concatenate(fvis, axis=1))
 
 
 def _optimise(args: argparse.Namespace) -> int:
