@@ -119,3 +119,23 @@ def test_optimise_refuses_evaluations_out_of_range(knee_trace, bad):
     des = design_plan(truth, names, costs=COSTS, diameter=D)
     with pytest.raises(ValueError, match="evaluations"):
         optimise_plan(des.plan, truth, names, fields=fields, costs=COSTS, evaluations=bad)
+
+
+def test_a_proposed_helper_is_a_fixed_point_of_its_segment():
+    """A helper proposed on the segment of hip and knee (one rigid link) keeps its distance to
+    both over every field, and lies between the hip and the foot's average place."""
+    from fir.design import place_helper, propose_helpers, rigid_partners
+    truth, names = _pendulum("knee")
+    assert rigid_partners(truth, names, D, FIELD_ASPECT)["hip"] == ["knee"]
+    (half, three_q) = propose_helpers(truth, names, [("foot", "hip")], D, FIELD_ASPECT)
+    assert (half.anchor, half.partner, half.toward) == ("hip", "knee", "foot")
+    assert half.fraction == 0.5 and three_q.fraction == 0.75
+    q = place_helper(truth, names, half, FIELD_ASPECT)
+    for i in (0, 2):
+        d = np.hypot(q[:, 0] - truth[:, i, 0], (q[:, 1] - truth[:, i, 1]) / FIELD_ASPECT)
+        assert d.max() - d.min() < 1e-9
+    assert math.hypot(half.along, half.across) == pytest.approx(
+        0.5 * math.hypot(three_q.along, three_q.across) / 0.75)
+    # a segment of one marker has no frame: nothing is proposed on it
+    assert propose_helpers(truth[:, [0, 1]], ("hip", "foot"), [("foot", "hip")], D,
+                           FIELD_ASPECT) == []
