@@ -55,3 +55,41 @@ def test_tutorial_design_step_on_shipped_recording(tmp_path, capsys):
     run = json.loads(capsys.readouterr().out)
     assert run["overruns"] == 0 and len(run["markers"]) == 6
     assert all(m["correct_rate"] >= 0.99 for m in run["markers"].values())
+
+
+@pytest.mark.committed_data
+def test_tutorial_optimise_and_helper_commands_run_as_written(tmp_path, capsys, monkeypatch):
+    """Step 7's plan optimise on the shipped recording and its helper example on the synthetic
+    gait run as printed: the optimised plan meets 99 % within 20 ms no slower than the designed
+    one, and the helper to stick on is proposed, written on a new trace, and named right there."""
+    tutorial = (DOCS / "tutorial.md").read_text()
+    cmds = ["fir-rig plan optimise walk-plan.toml --trace walk.npz --out walk-fast.toml "
+            "--figure front.png",
+            "fir-rig gait --seconds 4 --seed 1 --out gait4.npz",
+            "fir-rig plan design --trace gait4.npz --helper-trace gait4-helper.npz "
+            "--out gait4-plan.toml",
+            "fir-rig run --trace gait4-helper.npz --plan gait4-plan.toml --json"]
+    for c in cmds:
+        assert c in " ".join(tutorial.split()), c
+    monkeypatch.chdir(tmp_path)
+    assert main(["import", str(WALK), "--map", "trochanter=R.TH1,thigh=R.Knee,shank=R.SH1",
+                 "--out", "walk.npz"]) == 0
+    assert main(["plan", "design", "--trace", "walk.npz", "--out", "walk-plan.toml"]) == 0
+    capsys.readouterr()
+    assert main(cmds[0].split()[1:]) == 0
+    out = capsys.readouterr().out
+    assert "meets 99% within 20 ms" in out and (tmp_path / "front.png").is_file()
+    from fir.plan import load_plan
+    from fir.design import worst_case_ns
+    from vme_sim.costs import CostTable
+    assert worst_case_ns(load_plan("walk-fast.toml"), CostTable()) <= \
+        worst_case_ns(load_plan("walk-plan.toml"), CostTable())
+    assert main(cmds[1].split()[1:]) == 0
+    assert main(cmds[2].split()[1:]) == 0
+    out = capsys.readouterr().out
+    assert "STICK A MARKER ON: shank_malleolus_50" in out and "wrote gait4-helper.npz" in out
+    assert main(cmds[3].split()[1:]) == 0
+    import json
+    run = json.loads(capsys.readouterr().out)
+    assert run["overruns"] == 0
+    assert all(m["correct_rate"] >= 0.99 for m in run["markers"].values())
