@@ -574,9 +574,9 @@ class _Designer:
         return e
 
     def doc(self, mats: list[_Matrix], entries: list[dict]) -> dict:
+        used = [m for x in mats for m in x.markers if m in self.helpers]
         return {"name": self.name, "description": f"designed for {', '.join(self.markers)}"
-                + (f" (helpers {', '.join(m for x in mats for m in x.markers if m in self.helpers)})"
-                   if any(m in self.helpers for x in mats for m in x.markers) else ""),
+                + (f" (helpers {', '.join(used)})" if used else ""),
                 "marker_diameter": round(self.d, 3),
                 "picture": {"rows": self.picture[0], "cols": self.picture[1]},
                 "defaults": {"lattice": self.lattice, "spacing": self.spacing,
@@ -1412,21 +1412,21 @@ def _moves(des: _Designer, cur: _Built):
         for v in (mg - step, mg + step):
             if MARGIN_RANGE[0] <= v <= MARGIN_RANGE[1]:
                 yield f"{m} margin {v:g} d", des, same(st.put("margins", m, v))
+    def redesign(lattice=des.lattice, spacing=des.spacing, margin=des.margin) -> _Designer:
+        return _Designer(des.truth, des.names, des.d, des.picture, des.aspect, lattice,
+                         spacing, margin, des.costs, des.fields, des.name, tuple(des.helpers))
+
     for v in (des.margin - step, des.margin + step):
         if MARGIN_RANGE[0] <= v <= MARGIN_RANGE[1]:
-            d2 = _Designer(des.truth, des.names, des.d, des.picture, des.aspect, des.lattice,
-                           des.spacing, v, des.costs, des.fields, des.name, tuple(des.helpers))
+            d2 = redesign(margin=v)
             yield f"every margin {v:g} d", d2, fresh(d2, st)
     limit = LATTICE_LIMITS[des.lattice]
     for sp in (round(des.spacing * 0.9, 3), min(limit, round(des.spacing / 0.9, 3))):
         if SPACING_MIN <= sp <= limit + 1e-9 and sp != des.spacing:
-            d2 = _Designer(des.truth, des.names, des.d, des.picture, des.aspect, des.lattice,
-                           sp, des.margin, des.costs, des.fields, des.name, tuple(des.helpers))
+            d2 = redesign(spacing=sp)
             yield f"spacing {sp:g} d", d2, fresh(d2, st)
     other = next(k for k in LATTICE_LIMITS if k != des.lattice)
-    d2 = _Designer(des.truth, des.names, des.d, des.picture, des.aspect, other,
-                   min(des.spacing, LATTICE_LIMITS[other]), des.margin, des.costs, des.fields,
-                   des.name, tuple(des.helpers))
+    d2 = redesign(lattice=other, spacing=min(des.spacing, LATTICE_LIMITS[other]))
     yield f"{other} lattice", d2, fresh(d2, st)
     for a, b in sorted(cur.pairs):
         yield f"{a} / {b} order flipped", des, same(_flip(cur, a, b))
