@@ -106,32 +106,6 @@ def test_design_markers_walk(tmp_path, capsys):
     assert all(st["correct_rate"] >= 0.99 for st in rep["evaluation"]["markers"].values()), rep
 
 
-def test_helper_trace_on_gait(gait_trace, tmp_path, capsys):
-    """--helper-trace on the synthetic gait: a marker to stick on between shank and malleolus
-    (one rigid link, the paper's Fig. 7) lowers the worst case; the trace with it is a new file,
-    the given trace is unchanged, and the rig names every plan marker right on the new one."""
-    before = gait_trace.read_bytes()
-    plain, out, new = tmp_path / "p.toml", tmp_path / "d.toml", tmp_path / "h.npz"
-    rc, text, _ = _run(["plan", "design", "--trace", str(gait_trace), "--out", str(plain),
-                        "--json"], capsys)
-    base = json.loads(text)["evaluation"]["worst_case_ms"]
-    rc, text, _ = _run(["plan", "design", "--trace", str(gait_trace), "--out", str(out),
-                        "--helper-trace", str(new), "--json"], capsys)
-    rep = json.loads(text)
-    assert rc == 0 and rep["fits"] and rep["helper_trace"] == str(new) and new.is_file()
-    assert gait_trace.read_bytes() == before
-    (stick,) = rep["helpers_to_stick_on"]
-    assert stick["name"] in rep["chain"] and "segment of" in stick["where"]
-    assert rep["evaluation"]["worst_case_ms"] < base
-    old_names = TraceScene(str(gait_trace)).marker_names
-    assert TraceScene(str(new)).marker_names == (*old_names, stick["name"])
-    assert "To stick on the body" in out.read_text()
-    rc, text, _ = _run(["run", "--trace", str(new), "--plan", str(out), "--json"], capsys)
-    run = json.loads(text)
-    assert run["overruns"] == 0
-    assert all(v["correct_rate"] >= 0.99 for v in run["markers"].values()), run["markers"]
-
-
 def test_subject01_fits_with_a_helper_to_stick_on(tmp_path, capsys):
     """The shared subject01_walk1.trc, mapped as the docs say: no plan of its five markers fits
     20 ms, but one with a marker stuck on the shank's segment does, and names every marker

@@ -64,13 +64,13 @@ def test_tutorial_optimise_and_helper_commands_run_as_written(tmp_path, capsys, 
     one, and the helper to stick on is proposed, written on a new trace, and named right there."""
     tutorial = (DOCS / "tutorial.md").read_text()
     cmds = ["fir-rig plan optimise walk-plan.toml --trace walk.npz --out walk-fast.toml "
-            "--figure front.png",
+            "--evaluations 100 --figure front.png",
             "fir-rig gait --seconds 4 --seed 1 --out gait4.npz",
             "fir-rig plan design --trace gait4.npz --helper-trace gait4-helper.npz "
             "--out gait4-plan.toml",
             "fir-rig run --trace gait4-helper.npz --plan gait4-plan.toml --json"]
     for c in cmds:
-        assert c in " ".join(tutorial.split()), c
+        assert c in " ".join(tutorial.replace("\\\n", " ").split()), c
     monkeypatch.chdir(tmp_path)
     assert main(["import", str(WALK), "--map", "trochanter=R.TH1,thigh=R.Knee,shank=R.SH1",
                  "--out", "walk.npz"]) == 0
@@ -85,11 +85,20 @@ def test_tutorial_optimise_and_helper_commands_run_as_written(tmp_path, capsys, 
     assert worst_case_ns(load_plan("walk-fast.toml"), CostTable()) <= \
         worst_case_ns(load_plan("walk-plan.toml"), CostTable())
     assert main(cmds[1].split()[1:]) == 0
+    gait = (tmp_path / "gait4.npz").read_bytes()
+    assert main(["plan", "design", "--trace", "gait4.npz", "--out", "plain.toml"]) == 0
     assert main(cmds[2].split()[1:]) == 0
     out = capsys.readouterr().out
     assert "STICK A MARKER ON: shank_malleolus_50" in out and "wrote gait4-helper.npz" in out
+    # a new trace with the marker added, the given one unchanged; the plan faster than without
+    assert (tmp_path / "gait4.npz").read_bytes() == gait
+    assert load_trace("gait4-helper.npz").marker_names == \
+        (*load_trace("gait4.npz").marker_names, "shank_malleolus_50")
+    assert worst_case_ns(load_plan("gait4-plan.toml"), CostTable()) < \
+        worst_case_ns(load_plan("plain.toml"), CostTable())
+    assert "To stick on the body" in (tmp_path / "gait4-plan.toml").read_text()
     assert main(cmds[3].split()[1:]) == 0
     import json
     run = json.loads(capsys.readouterr().out)
-    assert run["overruns"] == 0
+    assert run["overruns"] == 0 and "shank_malleolus_50" in run["markers"]
     assert all(m["correct_rate"] >= 0.99 for m in run["markers"].values())
