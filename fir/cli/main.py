@@ -87,7 +87,13 @@ def main(argv: list[str] | None = None) -> int:
     try:
         with stop_on_signals():
             check_paths(args)
-            code = int(args.func(args) or 0)
+            try:
+                code = int(args.func(args) or 0)
+            except Exception:
+                # a signal whose exception a library turned into another (matplotlib's
+                # Agg raises "Invalid bounding box" when a handler raised inside its call)
+                check_stopped()
+                raise
             check_stopped()      # a signal whose exception a library swallowed still stops us
             return code
     except UsageError as exc:
