@@ -62,6 +62,7 @@ from typing import Any, Union
 
 import numpy as np
 
+from .coverage import MAX_PIECES, coverage, coverage_available
 from .scene.base import Blobs, Scene
 from .video import (FIELD_COLS, FIELD_NS, FIELD_ROWS, FRAME_NS, PIXEL_ASPECT, field_parity,
                     field_start_ns)
@@ -604,6 +605,50 @@ def _render(b: Blobs, i0, i1, w, parity: int, jitter, background: float) -> tupl
     if sel is not None:
         diam, bright, tilt, axis = diam[sel], bright[sel], tilt[sel], axis[sel]
     tilted, l00, l11, l10, ext_r, ext_c = _shape(diam, tilt, axis)
+    if jitter is None and 1 <= len(i0) <= MAX_PIECES and coverage_available():
+        fr0, fc0, fr1, fc1, cov = coverage(
+            row, col, np.asarray(vis, bool), i0, i1, w, bright, l00, l11, l10, ext_r, ext_c,
+            parity)
+        if cov is None:
+            return [], None
+    else:
+        got = _cover_numpy(row, col, vis, allvis, sv, i0, i1, w, bright, tilted, l00, l11, l10,
+                           ext_r, ext_c, parity, jitter)
+        if got is None:
+            return [], None
+        fr0, fc0, fr1, fc1, cov = got
+    n = len(fr0)
+    # cut each object's patch to its box and merge boxes that overlap
+    boxes = [[fr0[j], fc0[j], fr1[j], fc1[j], [j]] for j in range(n)
+             if fr1[j] > fr0[j] and fc1[j] > fc0[j]]
+    boxes = _merge(boxes)
+    out = []
+    places = []
+    merged = []
+    for a0, b0, a1, b1, members in boxes:
+        if len(members) == 1:
+            j = members[0]
+            lev = cov[j, :a1 - a0, :b1 - b0]
+            places.append((j, a0, b0, a1 - a0, b1 - b0))
+        else:
+            lev = np.zeros((a1 - a0, b1 - b0), np.float32)
+            for j in members:
+                h_, w_ = fr1[j] - fr0[j], fc1[j] - fc0[j]
+                lev[fr0[j] - a0:fr0[j] - a0 + h_, fc0[j] - b0:fc0[j] - b0 + w_] += cov[j, :h_, :w_]
+            lev += background
+            merged.append((a0, b0, lev))
+        out.append((a0, b0, lev))
+    cov += background
+    return out, (cov, tuple(places), tuple(merged))
+
+
+def _cover_numpy(row, col, vis, allvis: bool, sv, i0, i1, w, bright, tilted: bool, l00, l11,
+                 l10, ext_r, ext_c, parity: int, jitter):
+    """The reference of :func:`vme_sim.coverage.coverage`: boxes and coverage, in numpy.
+
+    Returns ``(fr0, fc0, fr1, fc1, cov)`` (lists of int; float32 (n, H, W)), or None
+    when every box is empty.  With sync ``jitter`` (one offset a field row) too.
+    """
     # the sampled centres as Python floats: instants x objects
     rl, cl = row.tolist(), col.tolist()
     # bounding box of the sampled centres, grown by the ellipse's extent (Python: n is small)
@@ -632,7 +677,7 @@ def _render(b: Blobs, i0, i1, w, parity: int, jitter, background: float) -> tupl
     H = max(map(int.__sub__, fr1, fr0))
     W = max(map(int.__sub__, fc1, fc0))
     if H <= 0 or W <= 0:
-        return [], None
+        return None
     # frame rows 2*(fr0 + i) + parity and pixels fc0 + j: whole numbers, so a window of a
     # table of them is exactly the sums the arithmetic would give
     if max(fr0) <= FIELD_ROWS:
@@ -714,28 +759,7 @@ def _render(b: Blobs, i0, i1, w, parity: int, jitter, background: float) -> tupl
     hi -= lo
     np.maximum(hi, _ZERO32, out=hi)                                    # covered part of the piece
     cov = np.matmul(wts.T.astype(f4)[:, None, :], hi.reshape(n, s, -1)).reshape(n, H, W)
-    # cut each object's patch to its box and merge boxes that overlap
-    boxes = [[fr0[j], fc0[j], fr1[j], fc1[j], [j]] for j in range(n)
-             if fr1[j] > fr0[j] and fc1[j] > fc0[j]]
-    boxes = _merge(boxes)
-    out = []
-    places = []
-    merged = []
-    for a0, b0, a1, b1, members in boxes:
-        if len(members) == 1:
-            j = members[0]
-            lev = cov[j, :a1 - a0, :b1 - b0]
-            places.append((j, a0, b0, a1 - a0, b1 - b0))
-        else:
-            lev = np.zeros((a1 - a0, b1 - b0), np.float32)
-            for j in members:
-                h_, w_ = fr1[j] - fr0[j], fc1[j] - fc0[j]
-                lev[fr0[j] - a0:fr0[j] - a0 + h_, fc0[j] - b0:fc0[j] - b0 + w_] += cov[j, :h_, :w_]
-            lev += background
-            merged.append((a0, b0, lev))
-        out.append((a0, b0, lev))
-    cov += background
-    return out, (cov, tuple(places), tuple(merged))
+    return fr0, fc0, fr1, fc1, cov
 
 
 def _merge(boxes: list) -> list:

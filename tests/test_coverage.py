@@ -1,0 +1,112 @@
+"""The camera's compiled coverage against its numpy reference: the same pictures."""
+
+import numpy as np
+import pytest
+
+from vme_sim import camera as cam
+from vme_sim.camera import Camera, Shutter, Strobe, FrameTransfer
+from vme_sim.coverage import MAX_PIECES, coverage_available
+from vme_sim.digimax import Digimax
+from vme_sim.scene.base import Blobs
+
+pytestmark = pytest.mark.skipif(not coverage_available(),
+                                reason="the compiled coverage needs numba (pip install "
+                                       "'.[fast]') and VME_COMPILED not 0")
+
+
+def _blas_sums_in_order() -> bool:
+    """Whether this machine's float32 matmul adds up to three products in order, each rounded.
+
+    Only then can the reference (``np.matmul``) and the kernel agree to the last bit.
+    """
+    rng = np.random.default_rng(7)
+    for s in range(1, MAX_PIECES + 1):
+        w = rng.random((6, 1, s)).astype(np.float32)
+        h = rng.random((6, s, 500)).astype(np.float32)
+        got = np.matmul(w, h)[:, 0]
+        want = w[:, 0, 0, None] * h[:, 0]
+        for q in range(1, s):
+            want = want + w[:, 0, q, None] * h[:, q]
+        if not np.array_equal(got, want):
+            return False
+    return True
+
+
+EXACT = _blas_sums_in_order()
+
+
+def random_blobs(rng, m: int, n: int) -> Blobs:
+    """n objects at m instants: random places (some off the field), sizes, tilts, visibility."""
+    row = rng.uniform(-30, 540, n) + np.cumsum(rng.normal(0, 15, (m, n)), axis=0)
+    col = rng.uniform(-30, 410, n) + np.cumsum(rng.normal(0, 25, (m, n)), axis=0)
+    if rng.random() < 0.3:                       # some objects standing still
+        still = rng.random(n) < 0.5
+        row[:, still] = row[0, still]
+        col[:, still] = col[0, still]
+    diam = np.broadcast_to(rng.uniform(3, 40, n), (m, n)).copy()
+    tilt = np.zeros((m, n))
+    axis = np.zeros((m, n))
+    if rng.random() < 0.5:
+        tilt[:] = rng.uniform(0, 70, n) * (rng.random(n) < 0.6)
+        axis[:] = rng.uniform(0, 180, n)
+    bright = np.broadcast_to(rng.uniform(0.2, 4.0, n), (m, n)).copy()
+    vis = np.ones((m, n), bool)
+    if rng.random() < 0.4:
+        vis = rng.random((m, n)) < 0.8
+    return Blobs(row, col, diam, tilt, axis, bright, vis, tuple(f"o{j}" for j in range(n)))
+
+
+def both(monkeypatch, b, i0, i1, w, parity, bg):
+    fast = cam._render(b, i0, i1, w, parity, None, bg)
+    with monkeypatch.context() as mp:
+        mp.setattr(cam, "coverage_available", lambda: False)
+        ref = cam._render(b, i0, i1, w, parity, None, bg)
+    return fast, ref
+
+
+def same(fast, ref, exact: bool) -> None:
+    (out_f, st_f), (out_r, st_r) = fast, ref
+    assert len(out_f) == len(out_r)
+    for (a0, b0, lf), (a1, b1, lr) in zip(out_f, out_r):
+        assert (a0, b0) == (a1, b1)
+        assert lf.shape == lr.shape and lf.dtype == lr.dtype == np.float32
+        if exact:
+            assert np.array_equal(lf, lr)
+        else:
+            np.testing.assert_allclose(lf, lr, rtol=0, atol=1e-6)
+    if st_r is None:
+        assert st_f is None
+    else:
+        assert st_f[1] == st_r[1]
+
+
+@pytest.mark.parametrize("seed", range(40))
+def test_kernel_gives_the_reference_patches(monkeypatch, seed):
+    """Random objects over one to three pieces: the patches of the reference, bit for bit here."""
+    rng = np.random.default_rng(seed)
+    s = int(rng.integers(1, MAX_PIECES + 1))
+    n = int(rng.integers(1, 9))
+    m = s + 1
+    i0 = np.arange(s, dtype=np.intp)
+    i1 = i0 + 1
+    w = rng.uniform(0.05, 1.0, s)
+    b = random_blobs(rng, m, n)
+    same(*[x for x in both(monkeypatch, b, i0, i1, w, seed & 1, float(rng.uniform(0, 0.3)))],
+         EXACT)
+
+
+@pytest.mark.parametrize("camera", [Camera(), Camera(exposure=FrameTransfer(), segments=3),
+                                    Camera(exposure=Shutter(3_000_000), segments=1),
+                                    Camera(exposure=Strobe(25.0))])
+def test_stored_fields_are_the_reference_fields(monkeypatch, camera, builtin_scene):
+    """The digitised fields of the built-in scene: byte for byte those of the reference here."""
+    digi = Digimax()
+    for k in (0, 1, 7, 30, 55):
+        a = camera.render(builtin_scene, k)
+        with monkeypatch.context() as mp:
+            mp.setattr(cam, "coverage_available", lambda: False)
+            r = camera.render(builtin_scene, k)
+        if EXACT:
+            assert np.array_equal(digi.digitise(a), digi.digitise(r))
+        assert a.truth == r.truth
+        np.testing.assert_allclose(a.levels(), r.levels(), rtol=0, atol=1e-6)

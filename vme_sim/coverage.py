@@ -1,0 +1,238 @@
+"""The camera's per-pixel coverage, compiled: the fast path of :func:`vme_sim.camera._render`.
+
+:func:`vme_sim.camera._render` computes, for every object and every pixel of
+its box, the part of each straight piece of the exposure during which the
+pixel lies inside the moving ellipse, and sums the pieces weighted by their
+length and the object's brightness.  Its reference is numpy: a few large
+float32 arrays, one per step, of shape (objects, pieces, rows, pixels) padded
+to the largest box.  :func:`coverage` here does the same arithmetic pixel by
+pixel in one compiled loop (numba), each object over its own box only and
+with no temporaries: every operation is the reference's, in the same
+precision and the same order (float64 for positions and the pieces' start
+and direction, float32 from the pixel's offset on; IEEE arithmetic, no
+``fastmath``, so no operation is fused or reordered).
+
+The reference sums the pieces with ``np.matmul`` on float32 arrays, which is
+BLAS's business: on this project's machines it adds the products one after
+another, each rounded (``(w0*c0 + w1*c1) + w2*c2``) when there are at most
+three pieces, and in some other order from four on.  So this kernel is used
+for one to three pieces (the default camera has two; a strobe flash one)
+and the reference for more, and for sync jitter.  Where a BLAS fuses or
+reorders even three products (another machine), the two paths differ by an
+ulp of float32 in a level, as numpy's own results already differ between
+machines; the committed traces allow that (``traces/README.md``).  The test
+``tests/test_coverage.py`` holds this kernel to the reference bit for bit
+where the machine's BLAS sums in order, and within 1e-6 everywhere.
+
+Without numba, or with ``VME_COMPILED=0`` in the environment, the camera
+uses the reference alone.
+
+References
+----------
+Keemink, Hoek van Dijke and Snijders (1991), Med. & Biol. Eng. & Comput. 29,
+70-74, section 5 (blur at high speeds).
+"""
+
+from __future__ import annotations
+
+import math
+import os
+
+import numpy as np
+
+from .video import FIELD_COLS, FIELD_ROWS
+
+__all__ = ["coverage", "coverage_available", "MAX_PIECES"]
+
+try:                                    # the optional fast path: pip install 'fir-rig[fast]'
+    import numba as _numba
+except ImportError:                     # pragma: no cover - depends on the installation
+    _numba = None
+
+_ENABLED = os.environ.get("VME_COMPILED", "1") != "0"
+
+MAX_PIECES: int = 3
+"""Most pieces the kernel sums: the reference's BLAS adds up to three products in order."""
+
+_EPS_D2 = 1e-18
+"""Squared displacement below which a piece counts as standing still (as the reference)."""
+
+
+def coverage_available() -> bool:
+    """Whether the compiled coverage is in use (numba installed and ``VME_COMPILED`` not ``0``)."""
+    return _numba is not None and _ENABLED
+
+
+def _boxes(rows, cols, vis, ext_r, ext_c, parity, jmax, box):
+    """Each object's box of field rows and pixels, ``box[j] = (r0, c0, r1, c1)``, clipped.
+
+    The sampled centres (instants x objects, frame lines and pixels) where the
+    object is visible, grown by its half extents; as the reference computes it.
+    """
+    m, n = rows.shape
+    for j in range(n):
+        rmin = math.inf
+        rmax = -math.inf
+        cmin = math.inf
+        cmax = -math.inf
+        for i in range(m):
+            if vis[i, j]:
+                r = rows[i, j]
+                c = cols[i, j]
+                if r < rmin:
+                    rmin = r
+                if r > rmax:
+                    rmax = r
+                if c < cmin:
+                    cmin = c
+                if c > cmax:
+                    cmax = c
+        r0 = math.ceil((rmin - ext_r[j] - parity) * 0.5)
+        r1 = math.floor((rmax + ext_r[j] - parity) * 0.5) + 1
+        c0 = math.ceil(cmin - ext_c[j] - jmax)
+        c1 = math.floor(cmax + ext_c[j] + jmax) + 1
+        box[j, 0] = r0 if r0 > 0 else 0
+        box[j, 1] = c0 if c0 > 0 else 0
+        box[j, 2] = r1 if r1 < FIELD_ROWS else FIELD_ROWS
+        box[j, 3] = c1 if c1 < FIELD_COLS else FIELD_COLS
+
+
+def _cover(rows, cols, vis, i0, i1, w, bright, l00, l11, l10, tilted, parity, box, H, W):
+    """The coverage ``(n, H, W)`` float32 of each object over its own box, 0 outside it."""
+    m, n = rows.shape
+    s = i0.shape[0]
+    out = np.zeros((n, H, W), np.float32)
+    u0 = np.empty(s)
+    v0 = np.empty(s)
+    eu = np.empty(s, np.float32)
+    ev = np.empty(s, np.float32)
+    inv32 = np.empty(s, np.float32)
+    wt = np.empty(s, np.float32)
+    zero = np.float32(0.0)
+    one = np.float32(1.0)
+    for j in range(n):
+        p00 = l00[j]
+        p11 = l11[j]
+        p10 = l10[j]
+        for q in range(s):
+            ra = rows[i0[q], j]
+            ca = cols[i0[q], j]
+            dr = rows[i1[q], j] - ra
+            dc = cols[i1[q], j] - ca
+            du = p00 * dr
+            dv = p11 * dc
+            u0[q] = p00 * ra
+            if tilted:
+                v0[q] = p11 * ca + p10 * ra
+                dv = dv + p10 * dr
+            else:
+                v0[q] = p11 * ca
+            dd = du * du + dv * dv
+            if dd < _EPS_D2:
+                du = 1e-9
+                dv = 0.0
+                dd = 1e-18
+            inv = 1.0 / dd
+            eu[q] = np.float32(du * inv)
+            ev[q] = np.float32(dv * inv)
+            inv32[q] = np.float32(inv)
+            piece = w[q] * bright[j]
+            if not (vis[i0[q], j] and vis[i1[q], j]):
+                piece = piece * 0.0
+            wt[q] = np.float32(piece)
+        r0 = box[j, 0]
+        c0 = box[j, 1]
+        for r in range(box[j, 2] - r0):
+            y = (r0 + r) * 2.0 + parity            # the frame row, a whole number
+            u = p00 * y
+            for c in range(box[j, 3] - c0):
+                x = np.float64(c0 + c)
+                if tilted:
+                    v = p11 * x + p10 * y
+                else:
+                    v = p11 * x
+                acc = zero
+                for q in range(s):
+                    U = np.float32(u - u0[q])
+                    V = np.float32(v - v0[q])
+                    perp = U * ev[q] - V * eu[q]
+                    along = U * eu[q] + V * ev[q]
+                    h = inv32[q] - perp * perp
+                    if not h >= zero:
+                        h = zero
+                    h = np.sqrt(h)
+                    hi = along + h
+                    lo = along - h
+                    if not hi <= one:
+                        hi = one
+                    if not lo >= zero:
+                        lo = zero
+                    d = hi - lo
+                    if not d >= zero:
+                        d = zero
+                    if q == 0:
+                        acc = wt[q] * d
+                    else:
+                        acc = acc + wt[q] * d
+                out[j, r, c] = acc
+    return out
+
+
+_KERNELS: tuple | None = None
+
+
+def _kernels() -> tuple:
+    global _KERNELS
+    if _KERNELS is None:
+        jit = _numba.njit(cache=True, nogil=True)
+        _KERNELS = (jit(_boxes), jit(_cover))
+    return _KERNELS
+
+
+def coverage(rows: np.ndarray, cols: np.ndarray, vis: np.ndarray, i0: np.ndarray,
+             i1: np.ndarray, w: np.ndarray, bright: np.ndarray, l00: np.ndarray,
+             l11: np.ndarray, l10: np.ndarray | None, ext_r, ext_c,
+             parity: int) -> tuple[list, list, list, list, np.ndarray | None]:
+    """Boxes and coverage of objects over the pieces of an exposure, as the reference's.
+
+    Parameters
+    ----------
+    rows, cols : ndarray of float64, shape (m, n)
+        Centres of the n objects at the m sampled instants, frame lines and pixels.
+    vis : ndarray of bool, shape (m, n)
+        Where each object is visible.
+    i0, i1 : ndarray of intp, shape (s,)
+        Piece ``q`` runs from instant ``i0[q]`` to ``i1[q]`` (1 <= s <= :data:`MAX_PIECES`).
+    w : ndarray of float64, shape (s,)
+        Each piece's length in units of full coverage.
+    bright : ndarray of float64, shape (n,)
+        Each object's brightness.
+    l00, l11, l10 : ndarray of float64, shape (n,)
+        The ellipses' maps to the unit circle (``l10`` None when none is tilted).
+    ext_r, ext_c : sequence of float, length n
+        Half extents (frame lines, pixels).
+    parity : int
+        The field's parity.
+
+    Returns
+    -------
+    fr0, fc0, fr1, fc1 : list of int
+        Each object's box (field rows and pixels, ends exclusive), clipped to the field.
+    cov : ndarray of float32, shape (n, H, W), or None
+        Object ``j``'s coverage over its box in ``cov[j, :fr1-fr0, :fc1-fc0]``, 0
+        elsewhere; None when every box is empty.
+    """
+    boxes, cover = _kernels()
+    n = rows.shape[1]
+    box = np.empty((n, 4), np.int64)
+    tilted = l10 is not None
+    boxes(rows, cols, vis, np.asarray(ext_r, np.float64), np.asarray(ext_c, np.float64),
+          parity, 0.0, box)
+    fr0, fc0, fr1, fc1 = box.T.tolist()
+    H = max(map(int.__sub__, fr1, fr0))
+    W = max(map(int.__sub__, fc1, fc0))
+    if H <= 0 or W <= 0:
+        return fr0, fc0, fr1, fc1, None
+    cov = cover(rows, cols, vis, i0, i1, w, bright, l00, l11, l10 if tilted else l00, tilted,
+                parity, box, H, W)
+    return fr0, fc0, fr1, fc1, cov
