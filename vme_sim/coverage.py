@@ -178,15 +178,45 @@ def _cover(rows, cols, vis, i0, i1, w, bright, l00, l11, l10, tilted, parity, bo
     return out
 
 
-_KERNELS: tuple | None = None
+def _coverage(rows, cols, vis, i0, i1, w, bright, l00, l11, l10, tilted, ext_r, ext_c,
+              parity):
+    """Boxes ``(n, 4)`` and coverage ``(n, H, W)`` (``(0, 0, 0)`` when every box is empty)."""
+    n = rows.shape[1]
+    box = np.empty((n, 4), np.int64)
+    _boxes(rows, cols, vis, ext_r, ext_c, parity, 0.0, box)
+    H = 0
+    W = 0
+    for j in range(n):
+        if j == 0 or box[j, 2] - box[j, 0] > H:
+            H = box[j, 2] - box[j, 0]
+        if j == 0 or box[j, 3] - box[j, 1] > W:
+            W = box[j, 3] - box[j, 1]
+    if H <= 0 or W <= 0:
+        return box, np.zeros((0, 0, 0), np.float32)
+    return box, _cover(rows, cols, vis, i0, i1, w, bright, l00, l11, l10, tilted, parity, box,
+                       H, W)
 
 
-def _kernels() -> tuple:
-    global _KERNELS
-    if _KERNELS is None:
+_KERNEL = None
+_EXTENTS: list = [None, None, None]
+"""The last half extents given and their array (a scene's shapes rarely change)."""
+
+
+def _kernel():
+    global _KERNEL, _boxes, _cover
+    if _KERNEL is None:
         jit = _numba.njit(cache=True, nogil=True)
-        _KERNELS = (jit(_boxes), jit(_cover))
-    return _KERNELS
+        # the kernel sees the compiled functions it calls through the module's globals
+        _boxes, _cover = jit(_boxes), jit(_cover)
+        _KERNEL = jit(_coverage)
+    return _KERNEL
+
+
+def _extents(ext_r, ext_c) -> np.ndarray:
+    last = _EXTENTS
+    if ext_r is not last[0] or ext_c is not last[1]:
+        last[:] = ext_r, ext_c, np.array([ext_r, ext_c], np.float64)
+    return last[2]
 
 
 def coverage(rows: np.ndarray, cols: np.ndarray, vis: np.ndarray, i0: np.ndarray,
@@ -222,17 +252,9 @@ def coverage(rows: np.ndarray, cols: np.ndarray, vis: np.ndarray, i0: np.ndarray
         Object ``j``'s coverage over its box in ``cov[j, :fr1-fr0, :fc1-fc0]``, 0
         elsewhere; None when every box is empty.
     """
-    boxes, cover = _kernels()
-    n = rows.shape[1]
-    box = np.empty((n, 4), np.int64)
+    ext = _extents(ext_r, ext_c)
     tilted = l10 is not None
-    boxes(rows, cols, vis, np.asarray(ext_r, np.float64), np.asarray(ext_c, np.float64),
-          parity, 0.0, box)
+    box, cov = _kernel()(rows, cols, vis, i0, i1, w, bright, l00, l11,
+                         l10 if tilted else l00, tilted, ext[0], ext[1], parity)
     fr0, fc0, fr1, fc1 = box.T.tolist()
-    H = max(map(int.__sub__, fr1, fr0))
-    W = max(map(int.__sub__, fc1, fc0))
-    if H <= 0 or W <= 0:
-        return fr0, fc0, fr1, fc1, None
-    cov = cover(rows, cols, vis, i0, i1, w, bright, l00, l11, l10 if tilted else l00, tilted,
-                parity, box, H, W)
-    return fr0, fc0, fr1, fc1, cov
+    return fr0, fc0, fr1, fc1, cov if cov.shape[0] else None
