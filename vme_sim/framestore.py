@@ -60,6 +60,9 @@ _MAX_HISTORY = 16
 _UINT8 = np.dtype(np.uint8)
 _ROW0_NS = row_written_ns(0, 0)
 """When field row 0 of field 0 is in memory; of field k, k * FIELD_NS later."""
+_LAST_ROW_NS = row_written_ns(0, FIELD_ROWS - 1) - _ROW0_NS
+"""When the last field row is in memory, after the first."""
+_SHAPE = (FIELD_ROWS, FIELD_COLS)
 _NEVER = 1 << 62
 """A time after every run."""
 
@@ -103,8 +106,8 @@ class _Version:
         self.field = k
         self.parity = k & 1
         self.data = data
-        self.row0_ns = row_written_ns(k, 0)
-        self.done_ns = row_written_ns(k, FIELD_ROWS - 1)
+        self.row0_ns = row0 = k * FIELD_NS + _ROW0_NS             # row_written_ns(k, 0)
+        self.done_ns = row0 + _LAST_ROW_NS                        # row_written_ns(k, FIELD_ROWS - 1)
 
 
 class Framestore:
@@ -160,15 +163,17 @@ class Framestore:
             Field index, >= the next field expected.
         field : ndarray of uint8, shape (FIELD_ROWS, FIELD_COLS)
         """
-        if isinstance(k, bool) or not isinstance(k, (int, np.integer)) or k < self._next:
-            raise ValueError(f"k must be a field index >= {self._next} (fields are written in "
-                             f"order), got {k!r}")
-        if not isinstance(field, np.ndarray) or field.shape != (FIELD_ROWS, FIELD_COLS) \
-                or field.dtype != np.uint8:
-            raise ValueError(f"field must be a uint8 array of shape {(FIELD_ROWS, FIELD_COLS)}, got "
-                             f"{getattr(field, 'dtype', type(field).__name__)} "
-                             f"{getattr(field, 'shape', '')}")
-        k = int(k)
+        if not (k.__class__ is int and k >= self._next and field.__class__ is np.ndarray
+                and field.dtype is _UINT8 and field.shape == _SHAPE):   # the usual call, valid
+            if isinstance(k, bool) or not isinstance(k, (int, np.integer)) or k < self._next:
+                raise ValueError(f"k must be a field index >= {self._next} (fields are written "
+                                 f"in order), got {k!r}")
+            if not isinstance(field, np.ndarray) or field.shape != _SHAPE \
+                    or field.dtype != np.uint8:
+                raise ValueError(f"field must be a uint8 array of shape {_SHAPE}, got "
+                                 f"{getattr(field, 'dtype', type(field).__name__)} "
+                                 f"{getattr(field, 'shape', '')}")
+            k = int(k)
         mem = self._mem[k & 1]
         mem.append(_Version(k, field))
         # drop versions that no read from the floor on can see (the next one is complete);

@@ -49,7 +49,7 @@ from .clock import Clock
 from .costs import OPERATIONS, CostTable
 from .framestore import Framestore
 from .host import OVERRUN_MODES, Host
-from .rig import FieldInfo
+from .rig import FieldInfo, _made
 from .video import FIELD_COLS, FIELD_ROWS, field_start_ns
 
 __all__ = ["Replay", "replay"]
@@ -145,8 +145,9 @@ class _FieldByField:
         deadline = field_start_ns(k + 2)
         port = self.host.port(k & 1, k & 1, k, deadline, self.overrun)
         try:
-            res = self.program(port, FieldInfo(k, k & 1, k & 1, field_start_ns(k), start,
-                                               deadline))
+            res = self.program(port, _made(FieldInfo, {
+                "index": k, "parity": k & 1, "memory": k & 1, "start_ns": field_start_ns(k),
+                "analysis_start_ns": start, "deadline_ns": deadline, "held_field": None}))
         except (IndexError, TimeoutError) as exc:    # bus error / deadline not caught
             res = {"centres": {}, "failed": str(exc)}
         return (res, start, clock.now_ns - start, port.counts.get("probe", 0), port.reads,

@@ -189,6 +189,15 @@ class FieldRecord:
         return cls(**{n: obj[n] for n in names if n in obj})
 
 
+def _made(cls, values: dict):
+    """A frozen dataclass ``cls`` holding ``values`` (every field by name), made without its
+    ``__init__``, which sets one field at a time through ``object.__setattr__``: the same
+    value, made once a field by the rig, a few microseconds less."""
+    obj = object.__new__(cls)
+    obj.__dict__.update(values)
+    return obj
+
+
 _LATER_KEYS = frozenset({"faults", "cpu"})
 """Record keys added after version 1 of the log; older logs lack them."""
 
@@ -492,7 +501,9 @@ class Rig:
             clock.advance_to(field_start_ns(k + 1))
             a_start = clock.now_ns
             held = fs.held(k % 2, k & 1, a_start)
-            info = FieldInfo(k, k & 1, k % 2, start, a_start, deadline, held)
+            info = _made(FieldInfo, {"index": k, "parity": k & 1, "memory": k % 2,
+                                     "start_ns": start, "analysis_start_ns": a_start,
+                                     "deadline_ns": deadline, "held_field": held})
             port = host.port(k % 2, k & 1, k, deadline, mode, events)
             error = None
             try:
@@ -512,14 +523,14 @@ class Rig:
                 truth = camera.truth(scene, k)
             for old in [j for j in truths if j < k]:
                 del truths[old]
-            yield FieldRecord(
+            yield _made(FieldRecord, dict(
                 field=k, parity=k & 1, memory=k % 2, start_ns=start, analysis_start_ns=a_start,
                 analysis_end_ns=end, deadline_ns=deadline, time_used_ns=end - a_start,
                 probes=counts.get("probe", 0), reads=port.reads, centres=counts.get("centre", 0),
                 counts=counts, overrun=bool(port.deadline_hit or end > deadline), skipped=False,
                 torn_reads=port.torn_reads, error=error, truth=truth, result=result,
                 faults=injected(k, port) if faults.any else {},
-                cpu=port.cpu_stats if timed else {})
+                cpu=port.cpu_stats if timed else {}))
             for old in [j for j in flipped if j < k]:
                 del flipped[old]
             k += 1
