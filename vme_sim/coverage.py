@@ -42,7 +42,7 @@ import numpy as np
 
 from .video import FIELD_COLS, FIELD_ROWS
 
-__all__ = ["coverage", "coverage_available", "MAX_PIECES"]
+__all__ = ["coverage", "coverage_available", "prepare", "MAX_PIECES"]
 
 try:                                    # the optional fast path: pip install 'fir-rig[fast]'
     import numba as _numba
@@ -210,6 +210,17 @@ def _kernel():
         _boxes, _cover = jit(_boxes), jit(_cover)
         _KERNEL = jit(_coverage)
     return _KERNEL
+
+
+def prepare() -> None:
+    """Compile the kernel, or load it from numba's cache, now rather than at the first field.
+
+    :meth:`vme_sim.rig.Rig.run` calls it before its first field, so that the load (a
+    fraction of a second in a new process) happens before any output is opened and a
+    signal cannot land inside it.
+    """
+    if coverage_available():
+        _kernel()
 
 
 def _extents(ext_r, ext_c) -> np.ndarray:

@@ -59,6 +59,7 @@ from typing import Any, Callable, Iterator
 
 from .camera import Camera
 from .clock import Clock
+from .coverage import prepare as prepare_coverage
 from .costs import CostTable
 from .digimax import Digimax
 from .errors import BusError, FieldDeadline
@@ -441,6 +442,7 @@ class Rig:
             raise ValueError(f"fields must be a whole number >= 0, got {fields!r}")
         if log is not None:
             check_writable(log)
+        prepare_coverage()
         return self._run(program, fields, log, events)
 
     def _run(self, program, fields, log, events) -> Iterator[FieldRecord]:
