@@ -178,12 +178,25 @@ def _cover(rows, cols, vis, i0, i1, w, bright, l00, l11, l10, tilted, parity, bo
     return out
 
 
-def _coverage(rows, cols, vis, i0, i1, w, bright, l00, l11, l10, tilted, ext_r, ext_c,
-              parity):
-    """Boxes ``(n, 4)`` and coverage ``(n, H, W)`` (``(0, 0, 0)`` when every box is empty)."""
+def _coverage(rows, cols, vis, ii, par, tilted, parity):
+    """Boxes ``(n, 4)`` and coverage ``(n, H, W)`` (``(0, 0, 0)`` when every box is empty).
+
+    ``ii`` holds ``i0`` then ``i1``; ``par`` holds ``w`` (s), then ``bright``, ``l00``,
+    ``l11``, ``l10``, ``ext_r`` and ``ext_c`` (n each): one type of each argument, so
+    one compiled version serves every scene.
+    """
     n = rows.shape[1]
+    s = ii.shape[0] // 2
+    i0 = ii[:s]
+    i1 = ii[s:]
+    w = par[:s]
+    bright = par[s:s + n]
+    l00 = par[s + n:s + 2 * n]
+    l11 = par[s + 2 * n:s + 3 * n]
+    l10 = par[s + 3 * n:s + 4 * n]
     box = np.empty((n, 4), np.int64)
-    _boxes(rows, cols, vis, ext_r, ext_c, parity, 0.0, box)
+    _boxes(rows, cols, vis, par[s + 4 * n:s + 5 * n], par[s + 5 * n:s + 6 * n], parity, 0.0,
+           box)
     H = 0
     W = 0
     for j in range(n):
@@ -198,8 +211,6 @@ def _coverage(rows, cols, vis, i0, i1, w, bright, l00, l11, l10, tilted, ext_r, 
 
 
 _KERNEL = None
-_EXTENTS: list = [None, None, None]
-"""The last half extents given and their array (a scene's shapes rarely change)."""
 
 
 def _kernel():
@@ -219,15 +230,15 @@ def prepare() -> None:
     fraction of a second in a new process) happens before any output is opened and a
     signal cannot land inside it.
     """
-    if coverage_available():
-        _kernel()
+    global _READY
+    if coverage_available() and not _READY:
+        rows = np.array([[10.0], [12.0], [14.0]])
+        _kernel()(rows, rows + 5.0, np.ones((3, 1), bool), np.array([0, 1, 1, 2], np.intp),
+                  np.array([0.5, 0.5, 3.0, 0.1, 0.15, 0.0, 5.0, 7.0]), False, 0)
+        _READY = True
 
 
-def _extents(ext_r, ext_c) -> np.ndarray:
-    last = _EXTENTS
-    if ext_r is not last[0] or ext_c is not last[1]:
-        last[:] = ext_r, ext_c, np.array([ext_r, ext_c], np.float64)
-    return last[2]
+_READY = False
 
 
 def coverage(rows: np.ndarray, cols: np.ndarray, vis: np.ndarray, i0: np.ndarray,
@@ -263,9 +274,10 @@ def coverage(rows: np.ndarray, cols: np.ndarray, vis: np.ndarray, i0: np.ndarray
         Object ``j``'s coverage over its box in ``cov[j, :fr1-fr0, :fc1-fc0]``, 0
         elsewhere; None when every box is empty.
     """
-    ext = _extents(ext_r, ext_c)
-    tilted = l10 is not None
-    box, cov = _kernel()(rows, cols, vis, i0, i1, w, bright, l00, l11,
-                         l10 if tilted else l00, tilted, ext[0], ext[1], parity)
+    par = np.concatenate((w, bright, l00, l11, l00 if l10 is None else l10, ext_r, ext_c))
+    box, cov = _kernel()(np.array(rows, np.float64, order="C"),
+                         np.array(cols, np.float64, order="C"), np.array(vis, bool, order="C"),
+                         np.concatenate((i0, i1)).astype(np.intp, copy=False), par,
+                         l10 is not None, parity)
     fr0, fc0, fr1, fc1 = box.T.tolist()
     return fr0, fc0, fr1, fc1, cov if cov.shape[0] else None
