@@ -68,6 +68,9 @@ _MAX_HISTORY = 16
 _UINT8 = np.dtype(np.uint8)
 _ROW0_NS = row_written_ns(0, 0)
 """When field row 0 of field 0 is in memory; of field k, k * FIELD_NS later."""
+_LAST_ROW_NS = row_written_ns(0, FIELD_ROWS - 1) - _ROW0_NS
+"""When the last field row is in memory, after the first."""
+_SHAPE = (FIELD_ROWS, FIELD_COLS)
 _NEVER = 1 << 62
 """A time after every run."""
 
@@ -111,8 +114,8 @@ class _Version:
         self.field = k
         self.parity = k & 1
         self.data = data
-        self.row0_ns = row_written_ns(k, 0)
-        self.done_ns = row_written_ns(k, FIELD_ROWS - 1)
+        self.row0_ns = row0 = k * FIELD_NS + _ROW0_NS             # row_written_ns(k, 0)
+        self.done_ns = row0 + _LAST_ROW_NS                        # row_written_ns(k, FIELD_ROWS - 1)
 
 
 class Framestore:
@@ -176,18 +179,23 @@ class Framestore:
         memory : int, optional
             0 or 1 (default ``k % 2``).
         """
-        if memory is not None and (memory not in (0, 1) or isinstance(memory, bool)):
+        if not (k.__class__ is int and k >= self._next and field.__class__ is np.ndarray
+                and field.dtype is _UINT8 and field.shape == _SHAPE):   # the usual call, valid
+            if isinstance(k, bool) or not isinstance(k, (int, np.integer)) or k < self._next:
+                raise ValueError(f"k must be a field index >= {self._next} (fields are written "
+                                 f"in order), got {k!r}")
+            if not isinstance(field, np.ndarray) or field.shape != _SHAPE \
+                    or field.dtype != np.uint8:
+                raise ValueError(f"field must be a uint8 array of shape {_SHAPE}, got "
+                                 f"{getattr(field, 'dtype', type(field).__name__)} "
+                                 f"{getattr(field, 'shape', '')}")
+            k = int(k)
+        if memory is None:
+            m = k & 1
+        elif memory in (0, 1) and not isinstance(memory, bool):
+            m = int(memory)
+        else:
             raise ValueError(f"memory must be 0 or 1, got {memory!r}")
-        if isinstance(k, bool) or not isinstance(k, (int, np.integer)) or k < self._next:
-            raise ValueError(f"k must be a field index >= {self._next} (fields are written in "
-                             f"order), got {k!r}")
-        if not isinstance(field, np.ndarray) or field.shape != (FIELD_ROWS, FIELD_COLS) \
-                or field.dtype != np.uint8:
-            raise ValueError(f"field must be a uint8 array of shape {(FIELD_ROWS, FIELD_COLS)}, got "
-                             f"{getattr(field, 'dtype', type(field).__name__)} "
-                             f"{getattr(field, 'shape', '')}")
-        k = int(k)
-        m = k & 1 if memory is None else int(memory)
         mem = self._mem[m]
         mem.append(_Version(k, field))
         # drop versions that no read from the floor on can see (a later one of the same

@@ -103,6 +103,7 @@ import numpy as np
 
 from .camera import Camera
 from .clock import Clock
+from .coverage import prepare as prepare_coverage
 from .costs import CostTable
 from .digimax import Digimax
 from .errors import BusError, FieldDeadline
@@ -233,6 +234,15 @@ class FieldRecord:
         if missing:
             raise KeyError(f"missing {', '.join(missing)}")
         return cls(**{n: obj[n] for n in names if n in obj})
+
+
+def _made(cls, values: dict):
+    """A frozen dataclass ``cls`` holding ``values`` (every field by name), made without its
+    ``__init__``, which sets one field at a time through ``object.__setattr__``: the same
+    value, made once a field by the rig, a few microseconds less."""
+    obj = object.__new__(cls)
+    obj.__dict__.update(values)
+    return obj
 
 
 _LATER_KEYS = frozenset({"faults", "cpu"})
@@ -487,6 +497,7 @@ class Rig:
             raise ValueError(f"fields must be a whole number >= 0, got {fields!r}")
         if log is not None:
             check_writable(log)
+        prepare_coverage()
         return self._run(program, fields, log, events)
 
     def _run(self, program, fields, log, events) -> Iterator[FieldRecord]:
@@ -577,7 +588,9 @@ class Rig:
             a_start = clock.now_ns
             mem = fs.memory(k)
             held = fs.held(mem, k & 1, a_start)
-            info = FieldInfo(k, k & 1, mem, start, a_start, deadline, held)
+            info = _made(FieldInfo, {"index": k, "parity": k & 1, "memory": mem,
+                                     "start_ns": start, "analysis_start_ns": a_start,
+                                     "deadline_ns": deadline, "held_field": held})
             port = host.port(mem, k & 1, k, deadline, mode, events)
             error = None
             try:
@@ -597,7 +610,7 @@ class Rig:
                 truth = camera.truth(scene, k)
             for old in [j for j in truths if j < k]:
                 del truths[old]
-            yield FieldRecord(
+            yield _made(FieldRecord, dict(
                 field=k, parity=k & 1, memory=mem, start_ns=start, analysis_start_ns=a_start,
                 analysis_end_ns=end, deadline_ns=deadline, time_used_ns=end - a_start,
                 probes=counts.get("probe", 0), reads=port.reads, centres=counts.get("centre", 0),
@@ -606,7 +619,7 @@ class Rig:
                 skipped=False,
                 torn_reads=port.torn_reads, error=error, truth=truth, result=result,
                 faults=injected(k, port) if faults.any else {},
-                cpu=port.cpu_stats if timed else {})
+                cpu=port.cpu_stats if timed else {}))
             for old in [j for j in flipped if j < k]:
                 del flipped[old]
             k += 1
