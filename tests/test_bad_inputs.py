@@ -435,6 +435,9 @@ CASES: list[Case] = [
     C("range", "run --seconds 1 --cost pixel=1e300", "pixel"),
     C("range", "render --trace t.npz --out r --cost arc_point=1e300", "arc_point"),
     C("range", "reproduce --quick --only budget --out rep --cost probe=1e300", "probe"),
+    C("range", "reproduce --quick --only budget --out rep --jobs 0", "--jobs"),
+    C("range", "reproduce --quick --only budget --out rep --jobs 65", "--jobs"),
+    C("range", "reproduce --quick --only budget --out rep --jobs 1.5", "--jobs"),
     # 3. plans
     C("range", "plan check big.toml", "height", {"big.toml": plan_text(rect(height="1e6", width="1e6"))}),
     C("range", "plan check big.toml", "height", {"big.toml": plan_text(rect(height="1e300"))}),

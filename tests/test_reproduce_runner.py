@@ -62,3 +62,39 @@ def test_cost_table_moves_the_figures(tmp_path):
     w0 = b0["capacity-search"]["data"]["systematic_worst_case"]
     w1 = b1["capacity-search"]["data"]["systematic_worst_case"]
     assert w1[3] > 1.8 * w0[3]
+
+
+def test_jobs_change_nothing_but_the_timings(tmp_path):
+    """Two processes write the results and report one process writes, merged in report order."""
+    from fir.reproduce.runner import result_differences
+
+    only = ("hidden", "budget", "startpoint")
+    one = reproduce(tmp_path / "one", only=only, quick=True, jobs=1)
+    two = reproduce(tmp_path / "two", only=only, quick=True, jobs=2)
+    assert result_differences(one, two) == []
+    assert [c["id"] for c in two["claims"]] == [c["id"] for c in one["claims"]]
+    assert list(two["experiment_seconds"]) == list(only)
+    assert (tmp_path / "one" / "report.md").read_bytes() == \
+        (tmp_path / "two" / "report.md").read_bytes()
+    assert sorted(p.name for p in (tmp_path / "one").iterdir()) == \
+        sorted(p.name for p in (tmp_path / "two").iterdir())
+
+
+def test_result_differences_finds_a_changed_number():
+    """The check of two runs is exact: one float changed in a claim's data is reported."""
+    from fir.reproduce.runner import result_differences
+
+    a = {"claims": [{"id": "x", "data": {"v": 0.1}}], "experiment_seconds": {"x": 1.0}}
+    b = {"claims": [{"id": "x", "data": {"v": 0.1 + 1e-17 + 1e-16}}],
+         "experiment_seconds": {"x": 2.0}}
+    assert result_differences(a, dict(a, experiment_seconds={"x": 9.0})) == []
+    assert result_differences(a, b) == ["results.claims[0].data.v: 0.1 != 0.10000000000000012"]
+
+
+def test_jobs_out_of_range_is_refused():
+    """jobs is a whole number from 1 to MAX_JOBS, checked before any work."""
+    from fir.reproduce.runner import MAX_JOBS
+
+    for bad in (0, MAX_JOBS + 1, 1.5, True):
+        with pytest.raises(ValueError, match="jobs"):
+            reproduce("/nonexistent/never-made", jobs=bad)

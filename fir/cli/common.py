@@ -157,6 +157,8 @@ FLAG_RANGES: dict[str, Range] = {
     "--cpu-mhz": Range(1, 50, "MHz", why="the 68000's clock; it was sold at 4 to 16.67 MHz"),
     "--wait-states": Range(0, 64, "cycles", whole=True,
                            why="extra cycles of each Framestore-7 access over the VME bus"),
+    "--jobs": Range(1, 64, "processes", whole=True,
+                    why="experiments of fir-rig reproduce run at once; default the usable CPUs"),
 }
 """Every number a user gives on the command line, with its sane range (checked by
 :func:`ranged` before any work, shown in ``--help`` and in ``docs/design.md``)."""

@@ -8,7 +8,7 @@ from pathlib import Path
 
 from vme_sim.files import atomic_dir
 
-from .common import UsageError, add_cost_option, cost_table, ranged, saving
+from .common import UsageError, add_cost_option, cost_table, range_text, ranged, saving
 
 __all__ = ["register"]
 
@@ -19,14 +19,17 @@ def register(sub: argparse._SubParsersAction) -> None:
         description="Run every experiment of the reproduction on the emulated rig and write "
                     "DIR/report.md, DIR/results.json and the figures (PNG). Prints the claims "
                     "table: the paper's figure, the emulator's, and whether they agree. "
-                    "Measured on a 2-core AMD EPYC (AVX2): 42 s of wall time on an idle core "
-                    "(41 s of CPU), up to two or three times that while other jobs share the "
-                    "cores; --quick 25 s.")
+                    "The experiments run on --jobs processes at once; the files are the same "
+                    "whatever --jobs is.")
     p.add_argument("--out", metavar="DIR", default="reproduction",
                    help="output folder (default: ./reproduction)")
     p.add_argument("--quick", action="store_true",
                    help="smaller samples and shorter traces (about 25 s on an idle core)")
     p.add_argument("--seed", type=ranged("--seed"), default=1, help="seed of every random draw (default 1)")
+    p.add_argument("--jobs", type=ranged("--jobs"), default=None, metavar="N",
+                   help=f"experiments run at once, each in its own process "
+                        f"({range_text('--jobs')}; default: the CPUs this process may use; "
+                        f"1 runs them all in this process)")
     from fir.reproduce.runner import EXPERIMENTS
 
     p.add_argument("--only", metavar="NAME,...", default=None,
@@ -40,7 +43,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def _run(args: argparse.Namespace) -> int:
     from fir.reproduce.report import claims_table
-    from fir.reproduce.runner import EXPERIMENTS, reproduce
+    from fir.reproduce.runner import EXPERIMENTS, default_jobs, reproduce
     import importlib
 
     if args.list:
@@ -72,7 +75,7 @@ def _run(args: argparse.Namespace) -> int:
     # when every experiment has finished: a failure leaves --out as it was
     with saving("--out", out), atomic_dir(out, replace=False) as staging:
         results = reproduce(staging, costs=costs, quick=args.quick, seed=args.seed, say=say,
-                            only=only)
+                            only=only, jobs=args.jobs or default_jobs())
     if args.json:
         import json
         print(json.dumps(results, indent=2))

@@ -52,6 +52,7 @@ from fir.program import FirProgram
 
 from .claims import REPRODUCED, Claim, Rule
 from .context import Context
+from .film import Film, film_rig
 
 __all__ = ["TITLE", "run", "EXPOSURES", "cog_plan", "run_records", "untimed_field",
            "centre_stats", "pooled", "marker_speeds", "measure_exposure"]
@@ -234,8 +235,9 @@ def _fmt(x) -> str:
 # -- the experiment ------------------------------------------------------------------------------
 
 def measure_exposure(scene, exposure, fields: int, costs, seed: int = 0,
-                     plan: Plan | None = None) -> dict[str, Any]:
-    """Chord centre on the rig, centre of gravity on the rig and untimed, for one exposure.
+                     plan: Plan | None = None, *, film: Film | None = None) -> dict[str, Any]:
+    """Chord centre on the rig, centre of gravity on the rig and untimed, for one exposure
+    (filmed through ``film`` if given).
 
     Returns
     -------
@@ -247,7 +249,7 @@ def measure_exposure(scene, exposure, fields: int, costs, seed: int = 0,
     """
     plan = plan if plan is not None else load_plan("gait6")
     names = plan.markers
-    rig = Rig(scene, camera=Camera(exposure=exposure), costs=costs, seed=seed)
+    rig = film_rig(film, scene, camera=Camera(exposure=exposure), costs=costs, seed=seed)
     recs = run_records(rig, FirProgram(plan), fields)
     chords = centre_stats(((r.truth, r.result.get("centres", {})) for r in recs), names)
     cplan = cog_plan(plan)
@@ -394,7 +396,7 @@ def white_images(img: np.ndarray, min_pixels: int = 3) -> int:
 
 
 def strobe_images(scene, exposure, fields: int, seed: int = 1,
-                  look: Sequence[int] | None = None) -> dict[str, Any]:
+                  look: Sequence[int] | None = None, *, film: Film | None = None) -> dict[str, Any]:
     """What a camera with ``exposure`` delivers over ``fields`` fields of ``scene``.
 
     Counts, on the stored fields, the white images against the visible markers (a field with
@@ -414,6 +416,8 @@ def strobe_images(scene, exposure, fields: int, seed: int = 1,
         Seed of the rig.
     look : sequence of int, optional
         Fields whose images are counted, each from 0 to ``fields - 1`` (default all).
+    film : Film, optional
+        Films the fields (:mod:`fir.reproduce.film`); default: a camera of its own.
 
     Returns
     -------
@@ -424,8 +428,8 @@ def strobe_images(scene, exposure, fields: int, seed: int = 1,
     """
     if isinstance(fields, bool) or not isinstance(fields, int) or not 2 <= fields <= 1000:
         raise ValueError(f"fields must be a whole number from 2 to 1000, got {fields!r}")
-    cam = Camera(exposure=exposure)
-    rig = Rig(scene, camera=cam, seed=seed)
+    rig = film_rig(film, scene, camera=Camera(exposure=exposure), seed=seed)
+    cam = rig.camera
     ks = list(range(fields)) if look is None else [int(k) for k in look]
     if any(not 0 <= k < fields for k in ks):
         raise ValueError(f"look must hold fields from 0 to {fields - 1}, got {list(look)!r}")
@@ -470,10 +474,12 @@ def run(ctx: Context) -> list[Claim]:
     res: dict[str, dict] = {}
     for key, _label in EXPOSURES:
         exp = _exposure(key)
-        m = measure_exposure(scene, exp, fields, ctx.costs, seed=ctx.seed, plan=plan)
-        rig = Rig(scene, camera=Camera(exposure=exp), costs=ctx.costs, seed=ctx.seed)
+        m = measure_exposure(scene, exp, fields, ctx.costs, seed=ctx.seed, plan=plan,
+                             film=ctx.film)
+        rig = ctx.rig(scene, camera=Camera(exposure=exp))
         m["round_fast"] = roundness(rig, m["records"], FAST, d_rows, d_cols, fastest)
-        m["images_fastest"] = strobe_images(scene, exp, fields, ctx.seed, look=fastest)
+        m["images_fastest"] = strobe_images(scene, exp, fields, ctx.seed, look=fastest,
+                                            film=ctx.film)
         res[key] = m
     fig_err = _figure_errors(ctx, res, speeds, names)
     fig_img = _figure_images(ctx, scene, fastest[0] if fastest else 0, plan)
@@ -814,8 +820,8 @@ def _figure_images(ctx, scene, k: int, plan: Plan) -> str | None:
     names = plan.markers
     fig = Figure(figsize=(10, 5.4), dpi=100)
     for i, (key, label) in enumerate(EXPOSURES):
-        cam = Camera(exposure=_exposure(key))
-        rig = Rig(scene, camera=cam, costs=ctx.costs, seed=ctx.seed)
+        rig = ctx.rig(scene, camera=Camera(exposure=_exposure(key)))
+        cam = rig.camera
         img = rig.render(k)
         truth = cam.truth(scene, k)
         found = FirProgram(plan)(ArrayPort(img), None)["centres"]

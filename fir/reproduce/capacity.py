@@ -24,6 +24,7 @@ Both statuses are decided by :class:`~fir.reproduce.claims.Rule` functions over 
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass, replace
 
@@ -33,6 +34,7 @@ from fir.lattice import SQUARE_LIMIT, lattice_label
 
 from .claims import Claim, Rule
 from .context import Context
+from .film import Film, film_rig
 
 TITLE = "capacity: systematic scan against FIR (markers and area)"
 
@@ -324,10 +326,10 @@ def tracks(records, tolerance: float | None, named: bool = True,
 
 
 def systematic_tracks(n: int, fraction: float, fields: int, costs, seed: int,
-                      lattice: tuple[str, float] = PAPER_LATTICE) -> tuple[bool, str]:
-    """Run the systematic scan on ``n`` markers moving in ``fraction`` of the picture."""
-    from vme_sim.rig import Rig
-
+                      lattice: tuple[str, float] = PAPER_LATTICE, *,
+                      film: Film | None = None) -> tuple[bool, str]:
+    """Run the systematic scan on ``n`` markers moving in ``fraction`` of the picture
+    (filmed through ``film`` if given)."""
     from fir.program import FirProgram
 
     region = region_for(fraction)
@@ -335,13 +337,16 @@ def systematic_tracks(n: int, fraction: float, fields: int, costs, seed: int,
     if not scene.fits:
         return False, "region too small to hold the markers apart"
     program = FirProgram(systematic_plan(n, lattice), strategy="systematic", region=region)
-    rig = Rig(scene, costs=costs, overrun="abandon", seed=seed)
+    rig = film_rig(film, scene, costs=costs, overrun="abandon", seed=seed)
     d = PICTURE_HEIGHT_LINES / MARKER_FRACTION / 2
     return tracks(rig.run(program, fields), tolerance=d / 2, named=False)
 
 
+@functools.lru_cache(maxsize=None)
 def smallest_fraction(n: int) -> float:
-    """Smallest area fraction whose cells hold ``n`` markers apart (to 0.1 % of the picture)."""
+    """Smallest area fraction whose cells hold ``n`` markers apart (to 0.1 % of the picture).
+
+    Geometry alone, asked for again and again by the bisections: kept once computed."""
     a = 0.001
     while a < 1 and not CellMarkers(n, region_for(a)).fits:
         a += 0.001
@@ -377,20 +382,21 @@ def worst_case_fraction(n: int, costs, resolution: float = 0.001,
 
 
 def largest_fraction(n: int, fields: int, costs, seed: int, steps: int,
-                     lattice: tuple[str, float] = PAPER_LATTICE) -> float:
+                     lattice: tuple[str, float] = PAPER_LATTICE, *,
+                     film: Film | None = None) -> float:
     """Largest area fraction (by bisection on rig runs) in which the systematic scan tracks ``n``.
 
     Zero when even the smallest region that holds the markers apart cannot be tracked.
     """
     lo = smallest_fraction(n)
-    if not systematic_tracks(n, lo, fields, costs, seed, lattice)[0]:
+    if not systematic_tracks(n, lo, fields, costs, seed, lattice, film=film)[0]:
         return 0.0
     hi = 1.0
-    if systematic_tracks(n, hi, fields, costs, seed, lattice)[0]:
+    if systematic_tracks(n, hi, fields, costs, seed, lattice, film=film)[0]:
         return 1.0
     for _ in range(steps):
         mid = (lo + hi) / 2
-        if systematic_tracks(n, mid, fields, costs, seed, lattice)[0]:
+        if systematic_tracks(n, mid, fields, costs, seed, lattice, film=film)[0]:
             lo = mid
         else:
             hi = mid
@@ -484,20 +490,19 @@ def gait_plan(case: LatticeCase):
     return new
 
 
-def fir_run(plan, costs, fields: int, seed: int, scene) -> dict:
+def fir_run(plan, costs, fields: int, seed: int, scene, *, film: Film | None = None) -> dict:
     """``plan`` on ``scene`` through the rig for ``fields`` fields: tracked? worst case? area?
 
     Tracked means every field analysed within 20 ms and every visible marker of the plan found,
-    none in another marker's place (:func:`tracks` with ``tolerance=None``).
+    none in another marker's place (:func:`tracks` with ``tolerance=None``).  The rig films
+    through ``film`` if given.
     """
-    from vme_sim.rig import Rig
-
     from fir.accuracy import MarkerAccuracy
     from fir.program import FirProgram
 
     from .matrices import worst_ns
 
-    rig = Rig(scene, costs=costs, overrun="abandon", seed=seed)
+    rig = film_rig(film, scene, costs=costs, overrun="abandon", seed=seed)
     records = list(rig.run(FirProgram(plan), fields))
     acc = MarkerAccuracy()
     for rec in records:
@@ -609,7 +614,8 @@ def smallest_change(plan, costs) -> dict | None:
             "cut": options[op][1], "alternatives": {k: v[0] / 1e6 for k, v in options.items()}}
 
 
-def lattice_comparison(costs, fields: int, seed: int, scene) -> list[dict]:
+def lattice_comparison(costs, fields: int, seed: int, scene, *,
+                       film: Film | None = None) -> list[dict]:
     """The three-against-six claim on each of :data:`LATTICES`, same lattice for both strategies.
 
     For each: FIR's six-marker plan on the gait scene (:func:`fir_run`); the systematic scan's
@@ -618,14 +624,14 @@ def lattice_comparison(costs, fields: int, seed: int, scene) -> list[dict]:
     worst case fits and the rig tracks them; ``six_fit``: FIR's worst case fits and the rig
     tracks all six.  On the paper's lattice, where six do not fit, ``smallest_change`` says
     what would make them fit (:func:`smallest_change`) and ``smallest_change_on_rig`` how the
-    plan runs at that cost.
+    plan runs at that cost.  Every rig films through ``film`` if given.
     """
     out = []
     for case in LATTICES:
         plan = gait_plan(case)
-        fir = fir_run(plan, costs, fields, seed, scene)
+        fir = fir_run(plan, costs, fields, seed, scene, film=film)
         worst3 = worst_case_fraction(3, costs, lattice=case.lattice)
-        rig3 = systematic_tracks(3, 0.5, fields, costs, seed, case.lattice)
+        rig3 = systematic_tracks(3, 0.5, fields, costs, seed, case.lattice, film=film)
         row = {"lattice": case.label, "kind": case.kind, "spacing_d": case.spacing,
                "paper": case.is_paper, "plan": plan.name, "fir": fir,
                "six_fit": fir["markers"] == 6 and fir["fits"] and fir["tracked"],
@@ -639,7 +645,8 @@ def lattice_comparison(costs, fields: int, seed: int, scene) -> list[dict]:
             row["smallest_change"] = change
             if change and change["op"]:
                 cheaper = replace(costs, **{f"{change['op']}_ns": round(change["to_ms"] * 1e6)})
-                row["smallest_change_on_rig"] = fir_run(plan, cheaper, fields, seed, scene)
+                row["smallest_change_on_rig"] = fir_run(plan, cheaper, fields, seed, scene,
+                                                        film=film)
         out.append(row)
     return out
 
@@ -650,7 +657,7 @@ def fir_capacity(ctx: Context, fields: int) -> list[dict]:
 
     scene = GaitScene(seed=ctx.seed)
     ctx.scene.setdefault("capacity_gait", scene.params())
-    return [fir_run(plan, ctx.costs, fields, ctx.seed, scene)
+    return [fir_run(plan, ctx.costs, fields, ctx.seed, scene, film=ctx.film)
             for _, plan in gait_prefixes(gait_plan(FRONTIER))]
 
 
@@ -725,7 +732,8 @@ def search(ctx: Context) -> Claim:
     lat = FRONTIER.lattice
     ctx.say(f"  systematic scan on {FRONTIER.label}: largest area for 1..6 markers (bisection on "
             f"rig runs)")
-    sim = {n: largest_fraction(n, fields, ctx.costs, ctx.seed, steps, lat) for n in ns}
+    sim = {n: largest_fraction(n, fields, ctx.costs, ctx.seed, steps, lat, film=ctx.film)
+           for n in ns}
     worst = {n: worst_case_fraction(n, ctx.costs, lattice=lat) for n in ns}
     smallest = {n: smallest_fraction(n) for n in ns}
     n_sys = max_systematic_markers(ctx.costs, lattice=lat)
@@ -733,7 +741,8 @@ def search(ctx: Context) -> Claim:
     fir = fir_capacity(ctx, fields)
     full = fir[-1]
     ctx.say("  three against six on the paper's lattice and both covering limits")
-    lattices = lattice_comparison(ctx.costs, fields, ctx.seed, GaitScene(seed=ctx.seed))
+    lattices = lattice_comparison(ctx.costs, fields, ctx.seed, GaitScene(seed=ctx.seed),
+                                  film=ctx.film)
     paper = next(c for c in lattices if c["paper"])
     six_at = [c["lattice"] for c in lattices if c["six_fit"]]
     three_at = [c["lattice"] for c in lattices if c["three_in_half"]]
@@ -746,7 +755,8 @@ def search(ctx: Context) -> Claim:
                                                               if labels else "")
 
     short = [n for n in ns if sim[n] < worst[n] - 0.01]
-    short_why = {n: systematic_tracks(n, worst[n], fields, ctx.costs, ctx.seed, lat)[1]
+    short_why = {n: systematic_tracks(n, worst[n], fields, ctx.costs, ctx.seed, lat,
+                                      film=ctx.film)[1]
                  for n in short}
     emu = (f"at {costs_text}: six markers fit 20 ms on the gait run on {which(six_at)}; three "
            f"fit in half of the picture on {which(three_at)}. On the paper's "

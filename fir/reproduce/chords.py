@@ -42,7 +42,6 @@ import numpy as np
 
 from vme_sim.camera import Camera, FrameTransfer, Shutter
 from vme_sim.digimax import Digimax
-from vme_sim.rig import Rig
 from vme_sim.scene.builtin import LinearMarkers
 from vme_sim.scene.gait import GaitScene
 
@@ -50,6 +49,7 @@ from ..centre import chord_centre, run_limits
 from ..port import ArrayPort
 from .claims import Claim, Rule
 from .context import Context
+from .film import Film, film_rig
 from .figsave import save_figure
 from .spacing import D_ROWS, MARKER_FRAME_LINES, tile_centres
 
@@ -179,14 +179,16 @@ def chord_errors(rows: np.ndarray, bins: int = 8) -> dict[str, Any]:
             "centre_reads_mean": float(rows[:, 6].mean())}
 
 
-def gait_chord_errors(camera: Camera | None, fields, seed: int) -> dict[str, Any]:
-    """:func:`chord_errors` over the fields the rig stores of the gait scene.
+def gait_chord_errors(camera: Camera | None, fields, seed: int, *,
+                      film: Film | None = None) -> dict[str, Any]:
+    """:func:`chord_errors` over the fields the rig stores of the gait scene (filmed through
+    ``film`` if given).
 
     Markers within 16 lines and 30 pixels of another visible marker (the malleolus and the
     heel in stance) are left out, so that every P belongs to the marker it is measured against.
     """
     scene = GaitScene(seed=seed)
-    rig = Rig(scene, camera=camera, seed=seed)
+    rig = film_rig(film, scene, camera=camera, seed=seed)
     rows = []
     for k in fields:
         truth = {n: p for n, p in rig.camera.truth(scene, k).items() if p is not None}
@@ -271,8 +273,8 @@ def run(ctx: Context) -> list[Claim]:
     n = ctx.pick(24, 8)
     orient = orientation_errors(0.5, np.arange(0, 91, 15), n, ctx.seed)
     fields = range(0, ctx.pick(120, 40), 4)
-    gait = gait_chord_errors(None, fields, ctx.seed)
-    shutter = gait_chord_errors(Camera(Shutter()), fields, ctx.seed)
+    gait = gait_chord_errors(None, fields, ctx.seed, film=ctx.film)
+    shutter = gait_chord_errors(Camera(Shutter()), fields, ctx.seed, film=ctx.film)
     ctx.scene["chords"] = {"placements": n, "gait_fields": [fields.start, fields.stop,
                                                             fields.step], "seed": ctx.seed}
     fig_round, fig_third = _figure(ctx, orient, gait, shutter)

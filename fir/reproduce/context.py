@@ -7,7 +7,11 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable
 
+from vme_sim.camera import Camera
 from vme_sim.costs import CostTable
+from vme_sim.rig import Rig
+
+from .film import Film
 
 __all__ = ["Context"]
 
@@ -34,6 +38,9 @@ class Context:
         File name -> caption of every figure written so far, in order.
     scene : dict
         Parameters of the scenes used, for results.json.
+    film : Film
+        The fields filmed so far in this process (:mod:`fir.reproduce.film`), shared by the
+        rigs :meth:`rig` builds; a new one by default.
     """
 
     costs: CostTable
@@ -43,6 +50,14 @@ class Context:
     say: Callable[[str], None] = field(default=lambda text: None)
     figures: dict[str, str] = field(default_factory=dict)
     scene: dict = field(default_factory=dict)
+    film: Film = field(default_factory=Film, repr=False)
+
+    def rig(self, scene, camera: Camera | None = None, **kwargs) -> Rig:
+        """A :class:`vme_sim.rig.Rig` filming ``scene`` through :attr:`film`, with the run's
+        cost table and seed unless ``kwargs`` say otherwise (see :meth:`Film.rig`)."""
+        kwargs.setdefault("costs", self.costs)
+        kwargs.setdefault("seed", self.seed)
+        return self.film.rig(scene, camera, **kwargs)
 
     def figure_path(self, name: str, caption: str) -> Path:
         """Path for figure ``name`` (a PNG file name) in the output folder.

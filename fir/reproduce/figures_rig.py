@@ -145,7 +145,7 @@ def run(ctx: Context) -> list[Claim]:
     """Draw the four figures."""
     plan = load_plan("gait6")
     scene = GaitScene(seed=ctx.seed)
-    rig = Rig(scene, costs=ctx.costs, seed=ctx.seed)
+    rig = ctx.rig(scene)
     k = _pick_field(rig, plan, 60)
     img = rig.render(k)
     port = RecordingPort(ArrayPort(img))
@@ -283,7 +283,7 @@ def _fig4(ctx, img, port: RecordingPort, res, k: int, plan) -> None:
 
 
 def _timeline(ctx, scene, plan) -> None:
-    rig = Rig(scene, costs=ctx.costs, seed=ctx.seed)
+    rig = ctx.rig(scene)
     events: list = []
     recs = run_records(rig, FirProgram(plan), 4, events=events)
     recs = recs[2:]
@@ -305,7 +305,7 @@ def _probes(ctx, scene, plan) -> None:
 
     stride = scene.gait_params.stride_s * 1e9 / FIELD_NS
     fields = int(round(stride * ctx.pick(2, 1)))
-    rig = Rig(scene, costs=ctx.costs, seed=ctx.seed)
+    rig = ctx.rig(scene)
     fir_recs = run_records(rig, FirProgram(plan), fields)
     sys_recs = run_records(rig, FirProgram(plan, "systematic"), fields)
     sprog = FirProgram(plan, "systematic")

@@ -36,7 +36,6 @@ from typing import Any, Mapping
 
 import numpy as np
 
-from vme_sim.rig import Rig
 from vme_sim.scene.base import Blobs
 from vme_sim.scene.gait import GaitScene
 from vme_sim.video import FIELD_NS, PIXEL_ASPECT
@@ -44,6 +43,7 @@ from vme_sim.video import FIELD_NS, PIXEL_ASPECT
 from ..program import FirProgram
 from .claims import Claim, Rule
 from .context import Context
+from .film import Film, film_rig
 from .figsave import save_figure
 from .rotation import chord_construction, continuous_worst_error
 from .spacing import MARKER_FRAME_LINES
@@ -123,13 +123,14 @@ def _continuous_px(tilt_deg: float, axis_deg: float) -> float:
 
 
 def rotation_deviation(amplitude_deg: Mapping[str, float], costs, fields: int,
-                       seed: int) -> dict[str, Any]:
-    """Centres found with and without the rotation on the same fields; their deviation (px)."""
+                       seed: int, *, film: Film | None = None) -> dict[str, Any]:
+    """Centres found with and without the rotation on the same fields; their deviation (px).
+    Both rigs film through ``film`` if given."""
     base = GaitScene(seed=seed)
     rotated = AxialRotation(base, amplitude_deg)
     program = "gait6"
-    a = list(Rig(base, costs=costs, seed=seed).run(FirProgram(program), fields))
-    b = list(Rig(rotated, costs=costs, seed=seed).run(FirProgram(program), fields))
+    a = list(film_rig(film, base, costs=costs, seed=seed).run(FirProgram(program), fields))
+    b = list(film_rig(film, rotated, costs=costs, seed=seed).run(FirProgram(program), fields))
     names = base.marker_names
     dev = {n: [] for n in names}
     for ra, rb in zip(a, b):
@@ -195,7 +196,7 @@ def _figure(ctx: Context, d: dict) -> str:
 def run(ctx: Context) -> list[Claim]:
     """gait6 on the gait scene with and without the segments' axial rotation."""
     fields = ctx.pick(200, 50)
-    d = rotation_deviation(AMPLITUDE_DEG, ctx.costs, fields, ctx.seed)
+    d = rotation_deviation(AMPLITUDE_DEG, ctx.costs, fields, ctx.seed, film=ctx.film)
     ctx.scene["gait_rotation"] = {"amplitude_deg": dict(AMPLITUDE_DEG), "fields": fields,
                                   "seed": ctx.seed}
     fig = _figure(ctx, d)

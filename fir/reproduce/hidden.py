@@ -27,7 +27,6 @@ from __future__ import annotations
 from dataclasses import replace
 from typing import Any
 
-from vme_sim.rig import Rig
 from vme_sim.scene.disturb import DisturbedScene, Hide
 from vme_sim.scene.gait import GaitScene
 from vme_sim.video import FIELD_NS
@@ -38,6 +37,7 @@ from ..plan import Plan, load_plan
 from ..program import FirProgram
 from .claims import Claim, Rule
 from .context import Context
+from .film import Film, film_rig
 from .figsave import save_figure
 from .tracking import classify_first
 
@@ -71,10 +71,12 @@ def plan_worst_ns(plan: Plan, costs) -> int:
     return sum(n * costs.ns(op) for op, n in check_plan(plan).counts.items())
 
 
-def hidden_run(plan: Plan, costs, fields: int, seed: int) -> dict[str, Any]:
-    """Run ``plan`` on the gait scene with the shank hidden; what the hidden fields cost."""
+def hidden_run(plan: Plan, costs, fields: int, seed: int, *,
+               film: Film | None = None) -> dict[str, Any]:
+    """Run ``plan`` on the gait scene with the shank hidden; what the hidden fields cost.
+    The rig films through ``film`` if given."""
     scene = DisturbedScene(GaitScene(seed=seed), hide=[Hide(MARKER, *HIDE_S)], seed=seed)
-    recs = list(Rig(scene, costs=costs, seed=seed).run(FirProgram(plan), fields))
+    recs = list(film_rig(film, scene, costs=costs, seed=seed).run(FirProgram(plan), fields))
     points = next(m.points for m in check_plan(plan).matrices if MARKER in m.markers)
     states = classify_first(recs, MARKER)
     hidden = [r for r in recs if r.truth.get(MARKER) is None]
@@ -146,8 +148,8 @@ def run(ctx: Context) -> list[Claim]:
     spec = next(m for m in plan.matrices if MARKER in m.markers)
     long_rows = 120
     long_plan = with_shape(plan, MARKER, replace(spec.shape, length=long_rows))
-    lim = hidden_run(plan, ctx.costs, fields, ctx.seed)
-    long = hidden_run(long_plan, ctx.costs, fields, ctx.seed)
+    lim = hidden_run(plan, ctx.costs, fields, ctx.seed, film=ctx.film)
+    long = hidden_run(long_plan, ctx.costs, fields, ctx.seed, film=ctx.film)
     ctx.scene["hidden"] = {"marker": MARKER, "hidden_s": list(HIDE_S), "fields": fields,
                            "long_rows": long_rows, "seed": ctx.seed}
     fig = _figure(ctx, lim, long)

@@ -145,7 +145,7 @@ def run(ctx: Context) -> list[Claim]:
     ctx.scene["interference"] = {"reflections": refl.params(), "light": lit.params(),
                                  "fields": fields, "diameter_check_fraction": CHECK_FRACTION}
     costs = ctx.costs
-    rig_r = Rig(refl, costs=costs, seed=ctx.seed)
+    rig_r = ctx.rig(refl)
     plain = run_records(rig_r, FirProgram(plan), fields)
     check = run_records(rig_r, FirProgram(checked), fields)
     decoys = extras_truth(rig_r, fields)
@@ -159,7 +159,7 @@ def run(ctx: Context) -> list[Claim]:
     over = sum(r.overrun for r in check)
     right0, right1 = _right_finds(plain, plan.markers), _right_finds(check, plan.markers)
     # the check on the scene without reflections: exactly one diameter_check per centre?
-    rig_b = Rig(base, costs=costs, seed=ctx.seed)
+    rig_b = ctx.rig(base)
     clean0 = run_records(rig_b, FirProgram(plan), fields)
     clean1 = run_records(rig_b, FirProgram(checked), fields)
     exact = sum(b.time_used_ns - a.time_used_ns == b.counts.get("diameter_check", 0) *
@@ -168,7 +168,7 @@ def run(ctx: Context) -> list[Claim]:
                 for a, b in zip(clean0, clean1))
     lost_clean = _right_finds(clean0, plan.markers) - _right_finds(clean1, plan.markers)
     # interfering light
-    rig_l = Rig(lit, costs=costs, seed=ctx.seed)
+    rig_l = ctx.rig(lit)
     lit_recs = run_records(rig_l, FirProgram(plan), fields)
     cmp = compare_runs(clean0, lit_recs)
     cmp["light_white_pixels_field0"] = int(np.count_nonzero(rig_l.render(0))

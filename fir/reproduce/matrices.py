@@ -55,6 +55,7 @@ from ..port import ArrayPort
 from ..search import run_plan
 from .claims import Claim, Rule
 from .context import Context
+from .film import Film
 
 __all__ = ["TITLE", "GaitFields", "gait_fields", "plan_data", "price_ns", "worst_ns",
            "excursions", "rect_entry", "run_fields", "arc_comparison", "helper_plans",
@@ -86,12 +87,13 @@ class GaitFields:
     diameter_rows: float
 
 
-def gait_fields(n: int, seed: int, every: int = 5) -> GaitFields:
-    """Film ``n`` fields (every ``every``-th field) of ``GaitScene(seed)`` with the paper's camera."""
+def gait_fields(n: int, seed: int, every: int = 5, *, film: Film | None = None) -> GaitFields:
+    """Film ``n`` fields (every ``every``-th field) of ``GaitScene(seed)`` with the paper's camera
+    (through ``film`` if given)."""
     if isinstance(n, bool) or not isinstance(n, int) or n < 1:
         raise ValueError(f"n must be a whole number >= 1, got {n!r}")
     scene = GaitScene(seed=seed)
-    cam, dm = Camera(), Digimax()
+    cam, dm = (Camera() if film is None else film.camera()), Digimax()
     images, truth, ks = [], [], []
     for i in range(n):
         k = i * every
@@ -556,7 +558,7 @@ def run(ctx: Context) -> list[Claim]:
     """The five matrix sub-claims on the gait plans and digitised gait fields."""
     costs = ctx.costs
     n_fields = ctx.pick(150, 30)
-    gf = gait_fields(n_fields, ctx.seed)
+    gf = gait_fields(n_fields, ctx.seed, film=ctx.film)
     ctx.scene["matrices"] = {"scene": "gait", "seed": ctx.seed, "fields": n_fields,
                              "every_nth_field": 5, "camera": "interline (paper's), no noise",
                              "plans": ["gait6", "gait6-arc"]}

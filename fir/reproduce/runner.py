@@ -2,17 +2,24 @@
 
 Each experiment is a module of :mod:`fir.reproduce` with a ``TITLE`` and a
 function ``run(ctx) -> list[Claim]``; it draws its figures through
-``ctx.figure_path``.  The runner calls them in order, reports progress, and
-writes ``results.json`` and ``report.md`` into the output folder, each
-through a temporary file so that a failed run leaves no half-written report.
+``ctx.figure_path`` and builds its rigs through ``ctx.rig``, whose camera films
+each field once a process (:class:`fir.reproduce.film.Film`).  Each experiment
+gets a :class:`Context` of its own, so none depends on another: the runner
+runs them in this process one after another, or on several processes at once
+(``jobs``), and merges their claims, figures and scenes in report order.  It
+reports progress as each finishes, and writes ``results.json`` and
+``report.md`` into the output folder, each through a temporary file so that a
+failed run leaves no half-written report.
 """
 
 from __future__ import annotations
 
 import importlib
 import json
+import os
 import platform
 import time
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Callable
 
@@ -24,10 +31,11 @@ from vme_sim.video import FIELD_NS
 
 from .claims import Claim
 from .context import Context
+from .film import Film
 from .plans import plan_table
 from .report import render_report
 
-__all__ = ["EXPERIMENTS", "reproduce"]
+__all__ = ["EXPERIMENTS", "MAX_JOBS", "TIMING_KEYS", "default_jobs", "reproduce", "result_differences"]
 
 EXPERIMENTS: tuple[str, ...] = (
     "budget",
@@ -48,7 +56,7 @@ EXPERIMENTS: tuple[str, ...] = (
 
 def reproduce(out_dir: Path, costs: CostTable | None = None, quick: bool = False,
               seed: int = 1, say: Callable[[str], None] = lambda text: None,
-              only: tuple[str, ...] | None = None) -> dict[str, Any]:
+              only: tuple[str, ...] | None = None, jobs: int = 1) -> dict[str, Any]:
     """Run the experiments and write ``report.md``, ``results.json`` and the figures.
 
     Parameters
@@ -62,28 +70,55 @@ def reproduce(out_dir: Path, costs: CostTable | None = None, quick: bool = False
     seed : int
         Seed of every random draw.
     say : callable
-        Progress reporting, ``say(text)``.
+        Progress reporting, ``say(text)``: each experiment's title and what it said, as it
+        finishes.
     only : tuple of str, optional
         Run only these experiment modules (for tests).
+    jobs : int
+        Processes that run experiments at the same time, 1 to :data:`MAX_JOBS` (1: all in
+        this process).  Every experiment is independent of the others and the results are
+        merged in report order, so the files written are the same whatever ``jobs`` is
+        (but for ``experiment_seconds``).
 
     Returns
     -------
     dict
         The content of ``results.json``.
     """
+    if isinstance(jobs, bool) or not isinstance(jobs, int) or not 1 <= jobs <= MAX_JOBS:
+        raise ValueError(f"jobs must be a whole number 1..{MAX_JOBS}, got {jobs!r}")
     costs = costs if costs is not None else CostTable()
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
-    ctx = Context(costs=costs, out_dir=out_dir, quick=quick, seed=seed, say=say)
-    names = EXPERIMENTS if only is None else only
-    claims: list[Claim] = []
-    timings: dict[str, float] = {}
-    for i, name in enumerate(names, 1):
-        module = importlib.import_module(f"fir.reproduce.{name}")
-        say(f"[{i}/{len(names)}] {module.TITLE}")
-        t0 = time.perf_counter()
-        claims.extend(module.run(ctx))
-        timings[name] = round(time.perf_counter() - t0, 2)
+    names = EXPERIMENTS if only is None else tuple(only)
+    unknown = [n for n in names if n not in EXPERIMENTS]
+    if unknown:
+        raise ValueError(f"only: unknown experiment {', '.join(unknown)}; known: "
+                         f"{', '.join(EXPERIMENTS)}")
+    settings = _Settings(costs, out_dir, quick, seed)
+    done: dict[str, _Outcome] = {}
+
+    def finished(outcome: _Outcome) -> None:
+        done[outcome.name] = outcome
+        say(f"[{len(done)}/{len(names)}] {outcome.title} ({outcome.seconds:.1f} s)")
+        for line in outcome.said:
+            say(line)
+
+    jobs = min(jobs, len(names))
+    if jobs == 1:
+        film = Film()
+        for name in names:
+            finished(_experiment(settings, film, name))
+    else:
+        _in_parallel(settings, _start_order(names), jobs, finished)
+    figures: dict[str, str] = {}
+    scene: dict[str, Any] = {}
+    claims: list[dict[str, Any]] = []
+    for name in names:                         # report order, whatever order they finished in
+        o = done[name]
+        claims += o.claims
+        figures.update(o.figures)
+        scene.update(o.scene)
     results = {
         "format": "fir-rig-reproduction",
         "version": 1,
@@ -92,11 +127,11 @@ def reproduce(out_dir: Path, costs: CostTable | None = None, quick: bool = False
         "costs_ms": costs.as_ms(),
         "cost_entries": dict(OPERATIONS),
         "budget_ms": FIELD_NS / 1e6,
-        "scene": ctx.scene,
+        "scene": scene,
         "plans": plan_table(costs),
-        "claims": [c.to_json() for c in claims],
-        "figures": dict(ctx.figures),
-        "experiment_seconds": timings,
+        "claims": claims,
+        "figures": figures,
+        "experiment_seconds": {name: done[name].seconds for name in names},
         "software": {"python": platform.python_version(), "numpy": np.__version__},
     }
     with atomic_path(out_dir / "results.json") as tmp:
@@ -104,6 +139,133 @@ def reproduce(out_dir: Path, costs: CostTable | None = None, quick: bool = False
     with atomic_path(out_dir / "report.md") as tmp:
         tmp.write_text(render_report(results))
     return results
+
+
+MAX_JOBS = 64
+"""Most processes :func:`reproduce` runs at once (there are fewer experiments than that)."""
+
+
+def default_jobs() -> int:
+    """The CPUs this process may run on (``os.sched_getaffinity``), at most :data:`MAX_JOBS`."""
+    try:
+        n = len(os.sched_getaffinity(0))
+    except AttributeError:                     # not on every system
+        n = os.cpu_count() or 1
+    return max(1, min(n, MAX_JOBS))
+
+
+LONGEST_FIRST: tuple[str, ...] = ("blur", "capacity", "spacing", "figures_rig", "matrices",
+                                  "rotation", "interference")
+"""Experiments started first when several run at once, the longest first (measured with
+``fir-rig reproduce``'s ``experiment_seconds``), so that the short ones fill in around them
+and the processes finish together.  Only the order in which they start: never the results."""
+
+
+def _start_order(names: tuple[str, ...]) -> list[str]:
+    first = [n for n in LONGEST_FIRST if n in names]
+    return first + [n for n in names if n not in first]
+
+
+@dataclass(frozen=True)
+class _Settings:
+    """What every experiment of one run is given (sent to each process)."""
+
+    costs: CostTable
+    out_dir: Path
+    quick: bool
+    seed: int
+
+
+@dataclass(frozen=True)
+class _Outcome:
+    """One experiment's part of the results, in the JSON form that crosses processes."""
+
+    name: str
+    title: str
+    claims: list
+    figures: dict
+    scene: dict
+    seconds: float
+    said: tuple
+
+
+def _experiment(settings: _Settings, film: Film, name: str) -> _Outcome:
+    """Run experiment ``name`` with its own :class:`Context` over the run's film."""
+    module = importlib.import_module(f"fir.reproduce.{name}")
+    said: list[str] = []
+    ctx = Context(costs=settings.costs, out_dir=settings.out_dir, quick=settings.quick,
+                  seed=settings.seed, say=said.append, film=film)
+    t0 = time.perf_counter()
+    claims = [c.to_json() for c in module.run(ctx)]
+    seconds = round(time.perf_counter() - t0, 2)
+    return _Outcome(name, module.TITLE, claims, dict(ctx.figures), dict(ctx.scene), seconds,
+                    tuple(said))
+
+
+def _worker_setup(settings: _Settings) -> tuple[_Settings, Film]:
+    """A process's state: the run's settings and its own film, shared by its experiments."""
+    return settings, Film()
+
+
+def _worker_run(state: tuple[_Settings, Film], chunk: list) -> tuple[list, float]:
+    settings, film = state
+    t0 = time.perf_counter()
+    out = [_experiment(settings, film, name) for name in chunk]
+    return out, time.perf_counter() - t0
+
+
+def _in_parallel(settings: _Settings, order: list[str], jobs: int,
+                 finished: Callable[[_Outcome], None]) -> None:
+    """Run the experiments of ``order`` on ``jobs`` processes, one at a time each; report each
+    as it finishes.  An experiment's error is raised here, after the others are stopped."""
+    import concurrent.futures as cf
+
+    from fir.sweep.engine import LocalEngine
+
+    engine = LocalEngine(jobs, _worker_setup, settings)
+    try:
+        pending = {engine.submit(_worker_run, [name]) for name in order}
+        while pending:
+            done, pending = cf.wait(pending, return_when=cf.FIRST_COMPLETED)
+            for fut in done:
+                for outcome in fut.result()[0]:
+                    finished(outcome)
+    finally:
+        engine.close()
+
+
+TIMING_KEYS: tuple[str, ...] = ("experiment_seconds",)
+"""Keys of ``results.json`` that hold wall-clock timings, different in every run."""
+
+
+def result_differences(old: dict[str, Any], new: dict[str, Any]) -> list[str]:
+    """Every difference between two ``results.json`` contents, :data:`TIMING_KEYS` aside.
+
+    Exact: keys in the same order, values of the same type and equal, floats too.  Meant for
+    two runs on one machine; across machines floats need not be equal.  Empty when they agree.
+    """
+    out: list[str] = []
+    _diff({k: v for k, v in old.items() if k not in TIMING_KEYS},
+          {k: v for k, v in new.items() if k not in TIMING_KEYS}, "results", out)
+    return out
+
+
+def _diff(a: Any, b: Any, path: str, out: list[str]) -> None:
+    if type(a) is not type(b):
+        out.append(f"{path}: {type(a).__name__} {a!r:.80} != {type(b).__name__} {b!r:.80}")
+    elif isinstance(a, dict):
+        if list(a) != list(b):
+            out.append(f"{path}: keys {list(a)} != {list(b)}")
+        for k in a:
+            if k in b:
+                _diff(a[k], b[k], f"{path}.{k}", out)
+    elif isinstance(a, list):
+        if len(a) != len(b):
+            out.append(f"{path}: {len(a)} items != {len(b)}")
+        for i, (x, y) in enumerate(zip(a, b)):
+            _diff(x, y, f"{path}[{i}]", out)
+    elif a != b:
+        out.append(f"{path}: {a!r:.80} != {b!r:.80}")
 
 
 def _json_default(obj: Any) -> Any:

@@ -31,13 +31,13 @@ from typing import Any
 
 import numpy as np
 
-from vme_sim.rig import Rig
 from vme_sim.scene.gait import GaitScene
 
 from ..plan import Plan, load_plan
 from ..program import FirProgram
 from .claims import Claim, Rule
 from .context import Context
+from .film import Film, film_rig
 from .figsave import save_figure
 from .hidden import with_shape
 from .tracking import classify_first
@@ -58,9 +58,12 @@ def nearest_point_d(plan: Plan, name: str) -> float:
     return float(np.hypot(r, c).min() / plan.marker_diameter)
 
 
-def start_case(plan: Plan, costs, fields: int, seed: int) -> dict[str, Any]:
-    """Run ``plan`` on the gait scene; how the first marker and the second are found."""
-    recs = list(Rig(GaitScene(seed=seed), costs=costs, seed=seed).run(FirProgram(plan), fields))
+def start_case(plan: Plan, costs, fields: int, seed: int, *,
+               film: Film | None = None) -> dict[str, Any]:
+    """Run ``plan`` on the gait scene; how the first marker and the second are found.
+    The rig films through ``film`` if given."""
+    rig = film_rig(film, GaitScene(seed=seed), costs=costs, seed=seed)
+    recs = list(rig.run(FirProgram(plan), fields))
     first, second = classify_first(recs, FIRST), classify_first(recs, SECOND)
     m = next(m for m in plan.matrices if SECOND in m.markers)
     return {"plan": plan.name, "skip_rows": m.shape.skip_rows, "order": m.order,
@@ -135,8 +138,8 @@ def run(ctx: Context) -> list[Claim]:
     spec = next(m for m in plan.matrices if SECOND in m.markers)
     skips = sorted({0, 1, 2, 4, 6, spec.shape.skip_rows})
     sweep = [start_case(with_shape(plan, SECOND, replace(spec.shape, skip_rows=s), "raster"),
-                        ctx.costs, fields, ctx.seed) for s in skips]
-    own = start_case(plan, ctx.costs, fields, ctx.seed)
+                        ctx.costs, fields, ctx.seed, film=ctx.film) for s in skips]
+    own = start_case(plan, ctx.costs, fields, ctx.seed, film=ctx.film)
     ctx.scene["startpoint"] = {"plan": plan.name, "fields": fields, "skips": skips,
                                "seed": ctx.seed}
     fig = _figure(ctx, sweep, own)

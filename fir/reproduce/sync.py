@@ -24,7 +24,6 @@ from typing import Any
 import numpy as np
 
 from vme_sim.camera import Camera
-from vme_sim.rig import Rig
 from vme_sim.scene.gait import GaitScene
 
 from fir.plan import load_plan
@@ -33,6 +32,7 @@ from fir.program import FirProgram
 from .blur import FAST, _save, _strip, centre_stats, pooled, run_records
 from .claims import DIFFERS, NOT_TESTABLE, REPRODUCED, Claim, Rule
 from .context import Context
+from .film import Film, film_rig
 
 __all__ = ["TITLE", "run", "JITTERS_PX", "jitter_sweep", "jitter_for_error"]
 
@@ -43,8 +43,9 @@ JITTERS_PX: tuple[float, ...] = (0.0, 0.5, 1.0, 2.0)
 
 
 def jitter_sweep(scene, fields: int, costs, jitters=JITTERS_PX, seed: int = 0,
-                 plan="gait6") -> dict[float, dict[str, Any]]:
-    """gait6 on the rig for each jitter; centre errors per marker and pooled.
+                 plan="gait6", *, film: Film | None = None) -> dict[float, dict[str, Any]]:
+    """gait6 on the rig for each jitter; centre errors per marker and pooled.  The rigs film
+    through ``film`` if given.
 
     Returns
     -------
@@ -58,7 +59,7 @@ def jitter_sweep(scene, fields: int, costs, jitters=JITTERS_PX, seed: int = 0,
     for j in jitters:
         if isinstance(j, bool) or not isinstance(j, (int, float)) or not math.isfinite(j) or j < 0:
             raise ValueError(f"jitters must be finite numbers >= 0, got {j!r}")
-        rig = Rig(scene, camera=Camera(jitter_px=float(j)), costs=costs, seed=seed)
+        rig = film_rig(film, scene, camera=Camera(jitter_px=float(j)), costs=costs, seed=seed)
         recs = run_records(rig, FirProgram(plan), fields)
         st = centre_stats(((r.truth, r.result.get("centres", {})) for r in recs), names)
         out[float(j)] = {"markers": st, "all": pooled(st, names),
@@ -105,7 +106,7 @@ def run(ctx: Context) -> list[Claim]:
     scene = GaitScene(seed=ctx.seed)
     ctx.scene["sync"] = {"scene": scene.params(), "fields": fields, "plan": "gait6",
                          "camera": "interline 40 ms", "jitter_px": list(JITTERS_PX)}
-    sw = jitter_sweep(scene, fields, ctx.costs, seed=ctx.seed)
+    sw = jitter_sweep(scene, fields, ctx.costs, seed=ctx.seed, film=ctx.film)
     js = list(sw)
     rms = [sw[j]["all"]["rms_px"] or 0.0 for j in js]
     added = [math.sqrt(max(r * r - rms[0] * rms[0], 0.0)) for r in rms]

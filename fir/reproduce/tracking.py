@@ -40,7 +40,7 @@ from typing import Any, Sequence
 
 import numpy as np
 
-from vme_sim.rig import FieldRecord, Rig
+from vme_sim.rig import FieldRecord
 from vme_sim.scene.disturb import DisturbedScene, Hide
 from vme_sim.scene.gait import GaitScene
 from vme_sim.video import FIELD_NS
@@ -54,6 +54,7 @@ from fir.strategies import full_picture_matrix
 from .blur import _save, run_records
 from .claims import DIFFERS, NOT_TESTABLE, REPRODUCED, Claim, Rule
 from .context import Context
+from .film import Film, film_rig
 
 __all__ = ["TITLE", "run", "recovery_points", "tracking_window_plan", "classify_first",
            "fields_lost_after", "track_cases", "stuck_data", "STUCK_RULE", "RECOVERY_RULE"]
@@ -128,9 +129,9 @@ def _window(scene, fields: int, name: str, plan: Plan) -> tuple[float, float, fl
     return drow, dcol, drow + plan.marker_diameter / 2, dcol + plan.diameter_px / 2
 
 
-def _case(scene, plan, fields, costs, seed, ppf, first) -> dict[str, Any]:
+def _case(scene, plan, fields, costs, seed, ppf, first, film) -> dict[str, Any]:
     prog = FirProgram(plan, strategy="tracking", points_per_field=ppf)
-    recs = run_records(Rig(scene, costs=costs, seed=seed), prog, fields)
+    recs = run_records(film_rig(film, scene, costs=costs, seed=seed), prog, fields)
     every = {nm: classify_first(recs, nm) for nm in plan.markers}
     return {"states": every[first], "states_by_marker": every,
             "recoveries": list(prog.state.recoveries), "rejected": prog.state.rejected,
@@ -145,7 +146,8 @@ def _after(c: dict, reappear: int) -> None:
 
 
 def track_cases(scene, base_plan: Plan, win_plan: Plan, fields: int, costs, seed: int,
-                ppf: int, ppf_own: int) -> tuple[dict[str, dict], int | None]:
+                ppf: int, ppf_own: int, *,
+                film: Film | None = None) -> tuple[dict[str, dict], int | None]:
     """The four ways of tracking ``scene`` and the field where the first marker shows again.
 
     Returns the cases (gait6's own first rectangle or the tracking window, without or with
@@ -154,7 +156,7 @@ def track_cases(scene, base_plan: Plan, win_plan: Plan, fields: int, costs, seed
     (None if it is never hidden).
     """
     first = base_plan.matrices[0].markers[0]
-    cases = {key: _case(scene, plan, fields, costs, seed, p, first)
+    cases = {key: _case(scene, plan, fields, costs, seed, p, first, film)
              for key, plan, p in (("own-none", base_plan, None), ("own-recovery", base_plan, ppf_own),
                                   ("window-none", win_plan, None), ("window-recovery", win_plan, ppf))}
     st0 = cases["window-none"]["states"]
@@ -210,7 +212,7 @@ def run(ctx: Context) -> list[Claim]:
                              "hidden_fields": [h0, h1],
                              "window": {"half_rows": half_r, "half_cols": half_c}}
     cases, reappear = track_cases(scene, base_plan, win_plan, fields, ctx.costs, ctx.seed, ppf,
-                                  ppf_own)
+                                  ppf_own, film=ctx.film)
     reappear = h1 if reappear is None else reappear
     fig = _figure(ctx, cases, h0, reappear, ppf)
     wn, wr = cases["window-none"], cases["window-recovery"]
