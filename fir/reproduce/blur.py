@@ -871,7 +871,16 @@ def _figure_images(ctx, scene, k: int, plan: Plan) -> str | None:
     return name
 
 
-def _save(fig, path) -> None:
+def _save(fig, path, crop: bool = False) -> None:
+    """Write ``fig`` as a PNG at ``path`` through a temporary file.
+
+    A figure laid out with ``tight_layout`` fills its canvas already and is written as it is;
+    ``crop=True`` (a figure with no layout, whose legend may stand outside the canvas) cuts the
+    canvas to what is drawn, at the price of drawing it twice.
+    """
     from vme_sim.files import atomic_path
     with atomic_path(path) as tmp:
-        fig.savefig(tmp, format="png", bbox_inches="tight", pad_inches=0.12)
+        if crop:
+            fig.savefig(tmp, format="png", bbox_inches="tight", pad_inches=0.12)
+        else:
+            fig.savefig(tmp, format="png")

@@ -855,6 +855,6 @@ def _frontier_figure(ctx: Context, ns, sim, worst, smallest, fir) -> str:
         f"markers apart to the largest whose worst case fits 20 ms; dots: largest area tracked "
         f"in rig runs). Red: {FRONTIER.plan} and its prefixes on the gait scene, at the area of "
         f"the markers' bounding box (filled: every field tracked). Open black: the paper's two "
-        f"claims.")), dpi=120, bbox_inches="tight")
+        f"claims.")), dpi=120)
     plt.close(fig)
     return name

@@ -279,7 +279,7 @@ def _fig4(ctx, img, port: RecordingPort, res, k: int, plan) -> None:
                            f"matrices placed as in that field (blue outlines, light dots), the "
                            f"{n_scanned} points actually scanned (black) and the centres found "
                            f"(red); each matrix is placed from the marker found before it.")
-    _save(fig, path)
+    _save(fig, path, crop=True)      # no layout: the legend stands right of the axes
 
 
 def _timeline(ctx, scene, plan) -> None:

@@ -58,7 +58,7 @@ class Film:
     def __init__(self) -> None:
         self._fields: dict[tuple, AnalogField] = {}
         self._truths: dict[tuple, dict] = {}
-        self._kept: dict[int, Any] = {}      # scenes known by identity stay alive with the film
+        self._keys: dict[int, tuple[Any, tuple]] = {}   # id(scene) -> (scene, its key)
 
     @property
     def filmed(self) -> int:
@@ -81,10 +81,15 @@ class Film:
         return Rig(scene, camera=self.camera(camera), **kwargs)
 
     def _scene_key(self, scene) -> tuple:
+        known = self._keys.get(id(scene))
+        if known is not None and known[0] is scene:
+            return known[1]
         if _by_value(scene):
-            return (type(scene).__name__, json.dumps(scene.params(), sort_keys=True))
-        self._kept[id(scene)] = scene
-        return ("object", id(scene))
+            key = (type(scene).__name__, json.dumps(scene.params(), sort_keys=True))
+        else:
+            key = ("object", id(scene))
+        self._keys[id(scene)] = (scene, key)       # the scene stays alive, so its id stays its own
+        return key
 
     def render(self, camera: "FilmedCamera", scene, k: int, seed: int) -> AnalogField:
         """Field ``k`` of ``scene`` as ``camera`` delivers it (computed on first use)."""

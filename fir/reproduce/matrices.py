@@ -456,7 +456,7 @@ def _fig6(ctx: Context, a: dict) -> str:
                                       "(blue) searching the malleolus on its arc (orange: the "
                                       "sector it can lie in) around the shank marker (+); (a) "
                                       "on the arc, (b) in straight lines. Titles give points "
-                                      "and worst-case time under the run's cost table."), dpi=110, bbox_inches="tight")
+                                      "and worst-case time under the run's cost table."), dpi=110)
     plt.close(fig)
     return name
 
@@ -507,7 +507,7 @@ def _fig7(ctx: Context, hp: dict, gf: GaitFields, costs: CostTable) -> str:
                                       "found from the trochanter (a) with one matrix covering "
                                       "all its places, (b) via the shank marker as a helper whose "
                                       "first white point, not its centre, anchors a smaller "
-                                      "matrix."), dpi=110, bbox_inches="tight")
+                                      "matrix."), dpi=110)
     plt.close(fig)
     return name
 

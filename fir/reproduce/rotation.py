@@ -221,7 +221,7 @@ def _figure(ctx: Context, tilts, axes, cont, ptilts, paxes, pix_max, pix_mean) -
                                       "instead of the diameter); right: fir's centre finder on "
                                       "digitised ellipses, whose floor at zero tilt is pixel "
                                       "quantisation. Crosses: the paper's 2 % at 30 deg and 10 % "
-                                      "at 45 deg."), dpi=110, bbox_inches="tight")
+                                      "at 45 deg."), dpi=110)
     plt.close(fig)
     return name
 

@@ -293,7 +293,7 @@ def _figures(ctx: Context, m: dict) -> tuple[str, str, str]:
     fig.savefig(ctx.figure_path(f2, "Fig. 2 redrawn: a digitised marker of the paper's size "
                                     "(white pixels; a field line drawn 1.125 pixels tall so the "
                                     "marker looks round) on a square lattice at half its "
-                                    "diameter; red points fall on the marker."), dpi=110, bbox_inches="tight")
+                                    "diameter; red points fall on the marker."), dpi=110)
     plt.close(fig)
 
     # Fig. 5: the disc that fits between four points above d/sqrt(2)
@@ -315,7 +315,7 @@ def _figures(ctx: Context, m: dict) -> tuple[str, str, str]:
     fig.savefig(ctx.figure_path(f5, "Fig. 5 redrawn: a marker centred between four lattice points. "
                                     "Left, at the nominal spacing d/sqrt(2) the marker still covers "
                                     "points (red); right, at 0.8 d it fits between them (no red "
-                                    "point) and would be missed."), dpi=110, bbox_inches="tight")
+                                    "point) and would be missed."), dpi=110)
     plt.close(fig)
 
     fc = "spacing_miss.png"
@@ -339,7 +339,7 @@ def _figures(ctx: Context, m: dict) -> tuple[str, str, str]:
                                     "continuous model. Dotted lines: d/2, d/sqrt(2) and "
                                     "d*sqrt(3)/2. The solid curves stay at zero a little beyond "
                                     "the dotted limits because steps are rounded down to whole "
-                                    "pixels."), dpi=110, bbox_inches="tight")
+                                    "pixels."), dpi=110)
     plt.close(fig)
     return f2, f5, fc
 
