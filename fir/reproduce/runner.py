@@ -154,10 +154,10 @@ def default_jobs() -> int:
     return max(1, min(n, MAX_JOBS))
 
 
-LONGEST_FIRST: tuple[str, ...] = ("blur", "capacity", "spacing", "figures_rig", "matrices",
-                                  "rotation", "interference")
-"""Experiments started first when several run at once, the longest first (measured with
-``fir-rig reproduce``'s ``experiment_seconds``), so that the short ones fill in around them
+LONGEST_FIRST: tuple[str, ...] = ("blur", "capacity", "spacing", "rotation", "figures_rig",
+                                  "sync", "chords", "matrices", "interference")
+"""Experiments started first when several run at once, the longest first (as measured in
+``experiment_seconds`` of a run on two processes), so that the short ones fill in around them
 and the processes finish together.  Only the order in which they start: never the results."""
 
 
