@@ -16,6 +16,10 @@ this machine: ``results.json`` key by key, every number exactly (one machine, so
 equal; across machines they need not be), leaving out only ``experiment_seconds``; and
 ``report.md`` byte for byte.  Exit status 1 and every difference listed when they differ.
 
+``--base DIR`` times another tree instead (a copy of an older commit's ``fir/`` and
+``vme_sim/``, put first on the command's ``PYTHONPATH``), for a before-and-after on one machine;
+``--keep DIR`` keeps the first run's output for a later ``--compare``.
+
 Run from the repository root with the project installed:
 ``python benchmarks/reproduce_bench.py [--repeat 3] [--jobs 1,default] [--quick] [--json]``
 or ``python benchmarks/reproduce_bench.py --compare OLD_DIR NEW_DIR``.
@@ -58,23 +62,76 @@ def _load() -> float:
     return round(os.getloadavg()[0], 2)
 
 
-def _run(args: list[str], out: Path) -> dict[str, Any]:
-    """One ``fir-rig reproduce`` in a fresh process: wall, CPU (its waited-for children too)."""
+def _proc_table() -> dict[int, tuple[int, float]]:
+    """pid -> (parent pid, CPU seconds the process itself used), from /proc."""
+    tick = os.sysconf("SC_CLK_TCK")
+    out = {}
+    for name in os.listdir("/proc"):
+        if not name.isdigit():
+            continue
+        try:
+            with open(f"/proc/{name}/stat", "rb") as f:
+                text = f.read().decode(errors="replace")
+        except OSError:                  # gone in the meantime
+            continue
+        rest = text[text.rindex(")") + 2:].split()
+        out[int(name)] = (int(rest[1]), (int(rest[11]) + int(rest[12])) / tick)
+    return out
+
+
+def _tree(root: int, table: dict[int, tuple[int, float]]) -> set[int]:
+    kids: dict[int, list[int]] = {}
+    for pid, (ppid, _) in table.items():
+        kids.setdefault(ppid, []).append(pid)
+    todo, seen = [root], set()
+    while todo:
+        p = todo.pop()
+        if p not in seen:
+            seen.add(p)
+            todo += kids.get(p, [])
+    return seen
+
+
+def _run(args: list[str], out: Path, base: Path | None = None) -> dict[str, Any]:
+    """One ``fir-rig reproduce`` in a fresh process: wall and CPU time of its process tree.
+
+    The CPU time is the sum over the command and every process under it (the fork server and
+    the experiment processes, which the command itself never waits for, so that its own
+    resource usage leaves them out) of what each had used itself when last seen; the tree is
+    read from /proc every 0.1 s, so each process's last 0.1 s at most is missed.  A command
+    with no process under it is timed exactly, from its own resource usage.
+    """
     cmd = [sys.executable, "-m", "fir.cli.main", "reproduce", "--out", str(out), *args]
+    env = dict(os.environ)
+    if base is not None:          # the other tree's packages before the installed ones
+        env["PYTHONPATH"] = os.pathsep.join([str(base), *filter(None, [env.get("PYTHONPATH")])])
     before = _load()
+    last: dict[int, float] = {}
     t0 = time.perf_counter()
     with tempfile.TemporaryFile() as err:
-        proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=err)
-        _, status, usage = os.wait4(proc.pid, 0)
+        # started in the output's parent folder: "-m" puts the working folder first on the
+        # path, which must not be a source tree other than the one timed
+        proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=err, env=env,
+                                cwd=out.parent)
+        while True:
+            pid, status, usage = os.wait4(proc.pid, os.WNOHANG)
+            if pid:
+                break
+            table = _proc_table()
+            for p in _tree(proc.pid, table):
+                last[p] = table[p][1]
+            time.sleep(0.1)
         wall = time.perf_counter() - t0
         proc.returncode = code = os.waitstatus_to_exitcode(status)
         if code != 0:
             err.seek(0)
             text = err.read().decode(errors="replace").strip()
             raise SystemExit(f"{' '.join(cmd)} exited with {code}: {text[-2000:]}")
+    if len(last) <= 1:            # no process under it: its own usage, exactly
+        last[proc.pid] = usage.ru_utime + usage.ru_stime
     after = _load()
-    return {"wall_s": round(wall, 2), "cpu_s": round(usage.ru_utime + usage.ru_stime, 2),
-            "load_before": before, "load_after": after,
+    return {"wall_s": round(wall, 2), "cpu_s": round(sum(last.values()), 2),
+            "processes": len(last), "load_before": before, "load_after": after,
             "contended": max(before, after) > _cpus()}
 
 
@@ -93,6 +150,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--jobs", default="1,default",
                     help="comma-separated --jobs values to time; 'default' leaves the flag out")
     ap.add_argument("--quick", action="store_true", help="time 'fir-rig reproduce --quick'")
+    ap.add_argument("--base", type=Path, default=None,
+                    help="time the source tree in this folder (a copy of another commit, with "
+                         "fir/ and vme_sim/) instead of the installed one")
     ap.add_argument("--keep", type=Path, default=None,
                     help="keep the first run's output in this folder (for a later --compare)")
     ap.add_argument("--json", action="store_true", help="print one JSON object")
@@ -110,7 +170,10 @@ def main(argv: list[str] | None = None) -> int:
         if j != "default" and not (j.isdigit() and 1 <= int(j) <= 64):
             ap.error(f"--jobs: {j!r} is neither a whole number 1..64 nor 'default'")
     extra = ["--quick"] if a.quick else []
+    if a.base is not None and not (a.base / "fir" / "reproduce").is_dir():
+        ap.error(f"--base: {a.base} holds no fir/reproduce")
     out: dict[str, Any] = {"cpus": _cpus(), "quick": a.quick, "repeat": a.repeat,
+                           "base": None if a.base is None else str(a.base),
                            "python": sys.version.split()[0], "by_jobs": {}}
     with tempfile.TemporaryDirectory(prefix="reproduce-bench-") as tmp:
         first = None
@@ -121,7 +184,7 @@ def main(argv: list[str] | None = None) -> int:
                 args = extra + ([] if j == "default" else ["--jobs", j])
                 print(f"fir-rig reproduce {' '.join(args)} (run {i + 1}/{a.repeat})",
                       file=sys.stderr)
-                r = _run(args, dest)
+                r = _run(args, dest, a.base)
                 if first is None:
                     first = dest
                 else:
