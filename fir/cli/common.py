@@ -159,6 +159,8 @@ FLAG_RANGES: dict[str, Range] = {
                            why="extra cycles of each Framestore-7 access over the VME bus"),
     "--evaluations": Range(10, 5000, "plans", whole=True,
                            why="plans plan optimise judges on the trace's fields (a few a second)"),
+    "--jobs": Range(1, 64, "processes", whole=True,
+                    why="experiments of fir-rig reproduce run at once; default the usable CPUs"),
 }
 """Every number a user gives on the command line, with its sane range (checked by
 :func:`ranged` before any work, shown in ``--help`` and in ``docs/design.md``)."""
