@@ -64,6 +64,8 @@ import tomllib
 from dataclasses import replace
 from pathlib import Path
 
+from machine import cpu_model
+
 # every library on one thread, set before any of them is imported (recorded in the output)
 THREAD_VARS = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "NUMBA_NUM_THREADS")
 for _var in THREAD_VARS:
@@ -160,16 +162,6 @@ def pin_one_core(cpu: int | None = None) -> dict:
             "busy_share_before": {str(k): round(v, 3) for k, v in busy.items()}}
 
 
-def _cpu_model() -> str:
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or "unknown"
-
-
 def _git(*args: str) -> str | None:
     try:
         out = subprocess.run(["git", "-C", str(ROOT), *args], capture_output=True, text=True,
@@ -234,7 +226,7 @@ def load_average() -> list[float] | None:
 
 def machine_info() -> dict:
     """CPU, SIMD level, cores, load, Python and library versions, and the commit measured."""
-    info = {"cpu_model": _cpu_model(), "simd": simd_level(), "cores": os.cpu_count(),
+    info = {"cpu_model": cpu_model(), "simd": simd_level(), "cores": os.cpu_count(),
             "load_average_start": load_average(), "python": platform.python_version(),
             "platform": platform.platform(), "numpy": np.__version__,
             "scipy": None, "opencv": None, "numba": None, "llvm_cpu": None}

@@ -34,18 +34,10 @@ import tempfile
 import time
 from pathlib import Path
 
+from machine import cpu_model
+
 HERE = Path(__file__).resolve().parents[1]
 TRACE = HERE / "traces" / "gait_seed0.npz"
-
-
-def _cpu_model() -> str:
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return "unknown"
 
 
 def _once(tree: Path, out: Path, fields: int, chords: bool) -> tuple[float, float]:
@@ -97,7 +89,7 @@ def main(argv: list[str] | None = None) -> int:
                       + ("" if rep else " (warm-up)"), file=sys.stderr)
     out = {"command": f"fir-rig render --trace traces/gait_seed0.npz --plan gait6 --fields "
                       f"0:{a.fields} --out walk.gif" + (" --chords" if a.chords else ""),
-           "cpu": _cpu_model(), "cpus_allowed": len(os.sched_getaffinity(0))
+           "cpu": cpu_model(), "cpus_allowed": len(os.sched_getaffinity(0))
            if hasattr(os, "sched_getaffinity") else os.cpu_count(),
            "load_before": [round(v, 2) for v in load0],
            "load_after": [round(v, 2) for v in os.getloadavg()], "repeat": a.repeat,
