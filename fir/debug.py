@@ -509,10 +509,21 @@ class Debugger:
         field_ns = (rec.deadline_ns - rec.start_ns) // 2     # a field is written, then analysed
         width = 40
         filled = min(width, max(0, used * width // field_ns))
-        over = "" if left >= 0 else f"  OVER by {ms(-left)} ms"
-        self._write(f"clock {ms(now)} ms: field {rec.field}, {ms(used)} ms used since "
-                    f"{ms(rec.analysis_start_ns)} ms; deadline {ms(rec.deadline_ns)} ms, "
-                    f"{ms(left)} ms left of {ms(budget)}{over}")
+        if getattr(self._rig, "deadline", "policy") == "race":
+            # the race's limit is the first read of an overwritten row, not a time
+            lost = [e for e in self._done() if e.op == "deadline" or e.torn]
+            state = (f"lost at {ms(lost[0].t_ns)} ms, a read of field row {lost[0].row}"
+                     if lost else "no read of an overwritten row yet")
+            from vme_sim.video import LINE_NS, row_written_ns
+            row0 = row_written_ns(rec.field + 2, 0)
+            self._write(f"clock {ms(now)} ms: field {rec.field}, {ms(used)} ms used since "
+                        f"{ms(rec.analysis_start_ns)} ms; race deadline: field {rec.field + 2} "
+                        f"overwrites row r at {ms(row0)} + r x {ms(LINE_NS)} ms; {state}")
+        else:
+            over = "" if left >= 0 else f"  OVER by {ms(-left)} ms"
+            self._write(f"clock {ms(now)} ms: field {rec.field}, {ms(used)} ms used since "
+                        f"{ms(rec.analysis_start_ns)} ms; deadline {ms(rec.deadline_ns)} ms, "
+                        f"{ms(left)} ms left of {ms(budget)}{over}")
         self._write("  [" + "#" * filled + "." * (width - filled) + "] "
                     f"{100 * used // field_ns}% of the {ms(field_ns)} ms field time")
 

@@ -70,6 +70,30 @@ def test_the_acceptance_command_as_typed_in_bash():
     assert f"deadline {ms(first.deadline_ns)} ms, 0.000000 ms left" in clock
 
 
+def test_show_clock_under_the_race_deadline_names_the_lost_read():
+    """Under --deadline race the clock is not held to field k+2's start (an analysis may run
+    past it): `show clock` gives when field k+2 overwrites each row, and after the race is
+    lost, the time and row of the read that lost it, as the field's record says."""
+    from vme_sim.video import LINE_NS, row_written_ns
+    costs = CostTable.parse("probe=0.3")
+    recs, _ = _plain(10, costs=costs, deadline="race")
+    first = next(r for r in recs if r.overrun)
+    d = _debugger(10, costs=costs, deadline="race")
+    d.run(["break overrun", "continue", "show clock"])
+    clock = d.lines[-2]
+    k = first.field
+    assert clock.startswith(f"clock {ms(first.analysis_end_ns)} ms: field {k}, ")
+    assert (f"race deadline: field {k + 2} overwrites row r at {ms(row_written_ns(k + 2, 0))} "
+            f"+ r x {ms(LINE_NS)} ms; lost at {ms(first.analysis_end_ns)} ms, a read of field "
+            f"row ") in clock
+    assert "OVER" not in clock
+    row = int(clock.rsplit(" ", 1)[1])
+    assert f"field row {row}," in first.result["failed"]
+    d = _debugger(3, deadline="race")
+    d.run(["step field", "show clock"])
+    assert d.lines[-2].endswith("no read of an overwritten row yet")
+
+
 def test_step_probe_walks_the_fields_probes_in_order():
     """step probe stops at each probe of the event trace, with its time and point."""
     _, got = _plain(1)
