@@ -46,6 +46,8 @@ import time
 
 import numpy as np
 
+from vme_sim.jit import compile_cached
+
 from .plan import Plan
 from .search import FieldResult, _Ctx
 
@@ -485,14 +487,16 @@ def _kernels():
     global _PLAN_KERNEL, _BATCH_KERNEL, _COMPILE_S
     if _PLAN_KERNEL is None:
         t0 = time.perf_counter()
-        jit = _numba.njit(cache=True, nogil=True)
         g = globals()
         # each kernel sees the compiled functions it calls through the module's globals
-        for name in ("_run", "_used", "_chord", "_chords", "_sq", "_plan_kernel",
-                     "_batch_kernel"):
-            g[name] = jit(g[name])
-        _PLAN_KERNEL, _BATCH_KERNEL = g["_plan_kernel"], g["_batch_kernel"]
-        _warm_up()
+
+        def warm_up():
+            global _PLAN_KERNEL, _BATCH_KERNEL
+            _PLAN_KERNEL, _BATCH_KERNEL = g["_plan_kernel"], g["_batch_kernel"]
+            _warm_up()
+
+        compile_cached(_numba, g, ("_run", "_used", "_chord", "_chords", "_sq", "_plan_kernel",
+                                   "_batch_kernel"), warm_up)
         _COMPILE_S = time.perf_counter() - t0
     return _PLAN_KERNEL, _BATCH_KERNEL
 

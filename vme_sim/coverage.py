@@ -40,6 +40,7 @@ import os
 
 import numpy as np
 
+from .jit import compile_cached
 from .video import FIELD_COLS, FIELD_ROWS
 
 __all__ = ["coverage", "coverage_available", "prepare", "MAX_PIECES"]
@@ -214,13 +215,20 @@ _KERNEL = None
 
 
 def _kernel():
-    global _KERNEL, _boxes, _cover
+    """The compiled kernel (compiled, or loaded from numba's cache, on first use)."""
+    global _KERNEL
     if _KERNEL is None:
-        jit = _numba.njit(cache=True, nogil=True)
         # the kernel sees the compiled functions it calls through the module's globals
-        _boxes, _cover = jit(_boxes), jit(_cover)
-        _KERNEL = jit(_coverage)
+        compile_cached(_numba, globals(), ("_boxes", "_cover", "_coverage"), _warm_up)
+        _KERNEL = globals()["_coverage"]
     return _KERNEL
+
+
+def _warm_up() -> None:
+    """Compile (or load) the kernel for the argument types it is always given."""
+    rows = np.array([[10.0], [12.0], [14.0]])
+    _coverage(rows, rows + 5.0, np.ones((3, 1), bool), np.array([0, 1, 1, 2], np.intp),
+              np.array([0.5, 0.5, 3.0, 0.1, 0.15, 0.0, 5.0, 7.0]), False, 0)
 
 
 def prepare() -> None:
@@ -230,15 +238,8 @@ def prepare() -> None:
     fraction of a second in a new process) happens before any output is opened and a
     signal cannot land inside it.
     """
-    global _READY
-    if coverage_available() and not _READY:
-        rows = np.array([[10.0], [12.0], [14.0]])
-        _kernel()(rows, rows + 5.0, np.ones((3, 1), bool), np.array([0, 1, 1, 2], np.intp),
-                  np.array([0.5, 0.5, 3.0, 0.1, 0.15, 0.0, 5.0, 7.0]), False, 0)
-        _READY = True
-
-
-_READY = False
+    if coverage_available():
+        _kernel()
 
 
 def coverage(rows: np.ndarray, cols: np.ndarray, vis: np.ndarray, i0: np.ndarray,

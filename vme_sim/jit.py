@@ -1,0 +1,51 @@
+"""Compiling the optional fast paths with numba, cached on disk, never failing for the cache.
+
+numba writes a kernel's machine code beside its module (``__pycache__``) the first time
+it is compiled.  Where that write fails for a reason numba does not expect -- a limit on
+file size (``ulimit -f``), a full disk -- it raises ``OSError`` from the first call, and a
+run would fail for its cache.  :func:`compile_cached` then compiles the kernels again
+without the cache: slower to start, the same machine code.
+"""
+
+from __future__ import annotations
+
+from typing import Callable, Iterable
+
+__all__ = ["compile_cached"]
+
+
+def compile_cached(numba, namespace: dict, names: Iterable[str],
+                   warm_up: Callable[[], None]) -> bool:
+    """Replace ``namespace[name]`` by its numba-compiled function, for each of ``names``.
+
+    Parameters
+    ----------
+    numba : module
+        The ``numba`` module.
+    namespace : dict
+        The module's globals: a kernel sees the compiled functions it calls through them.
+    names : iterable of str
+        The functions to compile (plain Python functions, or dispatchers compiled before).
+    warm_up : callable
+        Calls the kernels once with the argument types they are always given, so that
+        they are compiled (or loaded from the cache) now.
+
+    Returns
+    -------
+    bool
+        Whether the kernels are cached on disk (False: the cache could not be written).
+    """
+    names = tuple(names)
+    for cache in (True, False):
+        jit = numba.njit(cache=cache, nogil=True)
+        for name in names:
+            f = namespace[name]
+            namespace[name] = jit(getattr(f, "py_func", f))
+        try:
+            warm_up()
+        except OSError:
+            if not cache:
+                raise
+            continue
+        return cache
+    raise AssertionError("unreachable")  # pragma: no cover
