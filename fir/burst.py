@@ -150,11 +150,11 @@ class Layout:
             a.setflags(write=False)
         k = len(names)
         # one field's output and work space, reused field after field (a burst runs to its
-        # end before the next begins: nothing else holds them)
-        out = np.zeros(4 + 3 * k, np.int64)
-        self._work = (np.zeros((k, 2)), np.zeros(k, np.int8), out[4 + k:4 + 2 * k],
-                      out[4 + 2 * k:], out[:4], np.zeros(_SCRATCH), np.zeros(64, np.int64),
-                      out, out[4:4 + k])
+        # end before the next begins: nothing else holds them); the counts and each marker's
+        # probes and reads are views of one array, read back with one tolist()
+        out = np.zeros(4 + 2 * k, np.int64)
+        self._work = (np.zeros((k, 2)), np.zeros(k, np.int8), out[4:4 + k], out[4 + k:],
+                      out[:4], np.zeros(_SCRATCH), np.zeros(64, np.int64), out)
 
 
 def _kernel_can(plan: Plan, ctx: _Ctx) -> bool:
@@ -581,8 +581,8 @@ def run_plan_burst(port, plan: Plan, ctx: _Ctx, verbs, first_reference=None, sta
     if buf is None:
         return None
     names = lay.names
-    cen, cstate, sp, sr, counts, scratch, seg, out, state = lay._work
-    cstate[:] = 0
+    cen, cstate, sp, sr, counts, scratch, seg, out = lay._work
+    cstate.fill(0)
     if known:
         for j, nm in enumerate(names):
             c = known.get(nm)
@@ -597,32 +597,34 @@ def run_plan_burst(port, plan: Plan, ctx: _Ctx, verbs, first_reference=None, sta
                     0.0 if fr is None else float(fr[1]), cen, cstate, sp, sr, counts, scratch,
                     seg):
         return None
-    state[:] = cstate
     o = out.tolist()
     probes, pixels, n_centres, n_excl = o[:4]
     if not verbs[1]({"probe": probes, "pixel": pixels, "centre": n_centres,
                      "exclusion_check": n_excl}, probes + pixels):
         return None
     k = len(names)
-    return field_result(names, cen.tolist(), o[4:4 + k], o[4 + k:4 + 2 * k], o[4 + 2 * k:],
-                        known)
+    return field_result(names, cen.tolist(), cstate.tolist(), o[4:4 + k], o[4 + k:], known)
 
 
 def field_result(names, cen, cstate, sp, sr, known=None) -> FieldResult:
     """A :class:`FieldResult` from one field's kernel output (as Python lists)."""
+    if not known:               # the usual field: a marker is found (state 2) or not
+        return FieldResult({nm: (c[0], c[1]) if s == 2 else None
+                            for nm, s, c in zip(names, cstate, cen)}, None,
+                           {nm: {"probes": p, "reads": r}
+                            for nm, p, r in zip(names, sp, sr) if p >= 0})
     centres = {}
     stats = {}
     for j, nm in enumerate(names):
         s = cstate[j]
         if s == 2:
             centres[nm] = (cen[j][0], cen[j][1])
-        elif s == 1 or not known:
+        elif s == 1:
             centres[nm] = None
         else:
             centres[nm] = known.get(nm)
         if sp[j] >= 0:
             stats[nm] = {"probes": sp[j], "reads": sr[j]}
-    if known:
-        for nm, c in known.items():
-            centres.setdefault(nm, c)
+    for nm, c in known.items():
+        centres.setdefault(nm, c)
     return FieldResult(centres, None, stats)

@@ -108,10 +108,9 @@ class FirProgram:
         return self._output(res, extra)
 
     def _output(self, res, extra=None) -> dict:
-        centres = {}
-        for nm in self._reported:
-            c = res.centres.get(nm)
-            centres[nm] = None if c is None else [float(c[0]), float(c[1])]
+        get = res.centres.get
+        centres = {nm: None if (c := get(nm)) is None else [float(c[0]), float(c[1])]
+                   for nm in self._reported}
         out = {"strategy": self.strategy, "centres": centres, "failed": res.failed,
                "missing": [nm for nm, c in centres.items() if c is None],
                "markers": res.markers}
