@@ -515,6 +515,28 @@ def _warm_up() -> None:
                  np.zeros(64, np.int64))
 
 
+_ENTRIES: dict = {}
+"""The plan kernel's compiled function for each kind of call (see :func:`_entry`)."""
+
+
+def _entry(args):
+    """The plan kernel's machine code for the types of ``args`` (compiled or loaded if new).
+
+    numba's dispatcher types every argument on every call, about 3 µs for the
+    kernel's 22; its compiled function for those types (``entry_point``) takes
+    the same arguments and runs the same code without that.  It is kept in
+    ``_ENTRIES`` under what varies from call to call (see :func:`run_plan_burst`);
+    where numba offers no such function the dispatcher itself is used.
+    """
+    k = _PLAN_KERNEL
+    k.compile(tuple(k.typeof_pyval(a) for a in args))
+    ov = k.overloads.get(tuple(k.typeof_pyval(a) for a in args))
+    entry = getattr(ov, "entry_point", None) or k
+    field, h, w, start = args[0], args[1], args[2], args[11]
+    _ENTRIES[(field.flags.writeable, h.__class__, w.__class__, start.__class__)] = entry
+    return entry
+
+
 def compiled_available() -> bool:
     """Whether the compiled path is in use (numba installed and ``FIR_COMPILED`` not ``0``)."""
     return _numba is not None and _ENABLED
@@ -591,11 +613,16 @@ def run_plan_burst(port, plan: Plan, ctx: _Ctx, verbs, first_reference=None, sta
                 cen[j, 1] = c[1]
                 cstate[j] = 3
     fr = first_reference
-    if _PLAN_KERNEL(np.frombuffer(buf, np.uint8), h, w, lay.ints, lay.floats, lay.points,
-                    lay.markers, lay.excludes, lay.lim_r, lay.lim_c, lay.aspect, start,
-                    fr is not None, 0.0 if fr is None else float(fr[0]),
-                    0.0 if fr is None else float(fr[1]), cen, cstate, sp, sr, counts, scratch,
-                    seg):
+    field = np.frombuffer(buf, np.uint8)
+    args = (field, h, w, lay.ints, lay.floats, lay.points, lay.markers, lay.excludes, lay.lim_r,
+            lay.lim_c, lay.aspect, start, fr is not None, 0.0 if fr is None else float(fr[0]),
+            0.0 if fr is None else float(fr[1]), cen, cstate, sp, sr, counts, scratch, seg)
+    # every argument but the field's bytes (read-only or not) and the three whole numbers has
+    # one type whatever the plan: the Layout's arrays are made alike
+    entry = _ENTRIES.get((field.flags.writeable, h.__class__, w.__class__, start.__class__))
+    if entry is None:
+        entry = _entry(args)
+    if entry(*args):
         return None
     o = out.tolist()
     probes, pixels, n_centres, n_excl = o[:4]
