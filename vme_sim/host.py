@@ -343,9 +343,9 @@ class HostPort:
 
     def __init__(self, host: Host, memory: int, parity: int, field: int, deadline_ns: int,
                  overrun: str, events: list | None) -> None:
-        self._fs = host.framestore
-        self._clock = host.clock
-        self._cost = host._cost_ns
+        self._fs = host._fs          # Host's own fields (one module): no property calls
+        self._clock = clock = host._clock
+        self._cost = cost = host._cost_ns
         race = host._deadline == "race"
         self._abandon = overrun == "abandon" and not race     # a deadline in time
         self._race = overrun == "abandon" and race            # stop at the first torn read
@@ -360,14 +360,14 @@ class HostPort:
         self.reads = 0
         self.torn_reads = 0
         self.deadline_hit = False
-        self.start_ns = self._clock.now_ns
+        self.start_ns = clock.now_ns
         # the memory as it stands over [_c_from, _c_until): the fast path of reads
         self._c_data = None
         self._c_seen = -1
         self._c_from = 0
         self._c_until = 0
         self._c_buf: memoryview | None = None    # _c_data as flat bytes (for the fast verbs)
-        self._pixel_ns = self._cost["pixel"]
+        self._pixel_ns = cost["pixel"]
         self._snap: tuple | None = None     # (now_ns, data, bytes) of the last snapshot()
         # the accesses that time out (faults): the number of the next one, by reads
         f = host._faults

@@ -60,7 +60,7 @@ from .costs import OPERATIONS, CostTable
 from .framestore import Framestore
 from .host import DEADLINE_MODES, OVERRUN_MODES, Host
 from .rig import FieldInfo, _made
-from .video import FIELD_COLS, FIELD_ROWS, field_start_ns, row_written_ns
+from .video import FIELD_COLS, FIELD_NS, FIELD_ROWS, field_start_ns, row_written_ns
 
 __all__ = ["Replay", "replay"]
 
@@ -160,13 +160,13 @@ class _FieldByField:
         """Field ``k``: ``(result, start, elapsed, probes, reads, torn, deadline_hit)``."""
         self.write_to(k + self.ahead)
         clock = self.clock
-        clock.advance_to(max(field_start_ns(k + 1), not_before_ns))
-        start = clock.now_ns
-        deadline = field_start_ns(k + 2)
+        t0 = field_start_ns(k)
+        deadline = t0 + 2 * FIELD_NS
+        start = clock.advance_to(max(t0 + FIELD_NS, not_before_ns))
         port = self.host.port(k & 1, k & 1, k, deadline, self.overrun)
         try:
             res = self.program(port, _made(FieldInfo, {
-                "index": k, "parity": k & 1, "memory": k & 1, "start_ns": field_start_ns(k),
+                "index": k, "parity": k & 1, "memory": k & 1, "start_ns": t0,
                 "analysis_start_ns": start, "deadline_ns": deadline, "held_field": None}))
         except (IndexError, TimeoutError) as exc:    # bus error / deadline not caught
             res = {"centres": {}, "failed": str(exc)}
