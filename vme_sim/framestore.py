@@ -203,7 +203,9 @@ class Framestore:
         # that old are then refused)
         i = 0
         while len(mem) > _HISTORY and i < len(mem) - 1:
-            later = next((v for v in mem[i + 1:] if v.parity == mem[i].parity), None)
+            nxt = mem[i + 1]
+            later = nxt if nxt.parity == mem[i].parity else next(
+                (v for v in mem[i + 2:] if v.parity == mem[i].parity), None)
             if later is not None and (later.done_ns <= self._floor
                                       or (self._floor == 0 and len(mem) > _MAX_HISTORY)):
                 self._horizon[m] = max(self._horizon[m], later.done_ns)
