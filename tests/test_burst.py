@@ -20,7 +20,7 @@ from test_fast_path import (D_R, GAIT6, MIXED, PIXEL_COSTS, SCENARIOS, SLOW_PIXE
                             random_field)
 from vme_sim.clock import Clock
 from vme_sim.costs import CostTable
-from vme_sim.framestore import Framestore
+from vme_sim.framestore import Framestore, field_image
 from vme_sim.host import Host, HostPort
 from vme_sim.video import FIELD_COLS, FIELD_NS, FIELD_ROWS, field_start_ns, row_written_ns
 
@@ -221,6 +221,28 @@ def test_a_black_field_is_one_burst(plan):
     n = sum(s.matrix.n_points for s in plan.matrices if s.anchor == "fixed")
     assert burst[0][1] == {"probe": n}
     assert burst[0][5] == t0 + n * 100_000
+
+
+@NEEDS_COMPILED
+@pytest.mark.parametrize("stored", ["copy", "field image"])
+def test_bursts_on_read_only_and_writable_bytes(stored):
+    """A field stored as an array (its snapshot a read-only copy) or as a field image (the
+    writable bytes the Digimax writes): each kind of call to the kernel gives the verbs' results."""
+    def as_stored(f):
+        if stored == "copy":
+            return f
+        out = field_image()
+        out[...] = f
+        return out
+    fields = [as_stored(random_field(60 + j)) for j in range(4)]
+    overrun, t0, deadline = _times(("late", 0.0, None))
+    tally = Counter()
+    with counting_bursts(tally):
+        burst = host_fields(fields, GAIT6, "plan", lambda p: p, CostTable(), overrun, t0,
+                            deadline)
+    ref = host_fields(fields, GAIT6, "plan", PlainPort, CostTable(), overrun, t0, deadline)
+    assert burst == ref
+    assert tally["used"] == 2
 
 
 @NEEDS_COMPILED
