@@ -522,9 +522,10 @@ _ENTRIES: dict = {}
 def _entry(args):
     """The plan kernel's machine code for the types of ``args`` (compiled or loaded if new).
 
-    numba's dispatcher types every argument on every call, about 3 µs for the
-    kernel's 22; its compiled function for those types (``entry_point``) takes
-    the same arguments and runs the same code without that.  It is kept in
+    numba's dispatcher types every argument on every call (the kernel has 22:
+    2.4 µs a call against 1.5 µs without, on the machine of docs/performance.md);
+    its compiled function for those types (``entry_point``) takes the same
+    arguments and runs the same code without that.  It is kept in
     ``_ENTRIES`` under what varies from call to call (see :func:`run_plan_burst`);
     where numba offers no such function the dispatcher itself is used.
     """
