@@ -152,11 +152,11 @@ class Layout:
             a.setflags(write=False)
         k = len(names)
         # one field's output and work space, reused field after field (a burst runs to its
-        # end before the next begins: nothing else holds them)
-        out = np.zeros(4 + 3 * k, np.int64)
-        self._work = (np.zeros((k, 2)), np.zeros(k, np.int8), out[4 + k:4 + 2 * k],
-                      out[4 + 2 * k:], out[:4], np.zeros(_SCRATCH), np.zeros(64, np.int64),
-                      out, out[4:4 + k])
+        # end before the next begins: nothing else holds them); the counts and each marker's
+        # probes and reads are views of one array, read back with one tolist()
+        out = np.zeros(4 + 2 * k, np.int64)
+        self._work = (np.zeros((k, 2)), np.zeros(k, np.int8), out[4:4 + k], out[4 + k:],
+                      out[:4], np.zeros(_SCRATCH), np.zeros(64, np.int64), out)
 
 
 def _kernel_can(plan: Plan, ctx: _Ctx) -> bool:
@@ -519,6 +519,29 @@ def _warm_up() -> None:
                  np.zeros(64, np.int64))
 
 
+_ENTRIES: dict = {}
+"""The plan kernel's compiled function for each kind of call (see :func:`_entry`)."""
+
+
+def _entry(args):
+    """The plan kernel's machine code for the types of ``args`` (compiled or loaded if new).
+
+    numba's dispatcher types every argument on every call (the kernel has 22:
+    2.4 µs a call against 1.5 µs without, on the machine of docs/performance.md);
+    its compiled function for those types (``entry_point``) takes the same
+    arguments and runs the same code without that.  It is kept in
+    ``_ENTRIES`` under what varies from call to call (see :func:`run_plan_burst`);
+    where numba offers no such function the dispatcher itself is used.
+    """
+    k = _PLAN_KERNEL
+    k.compile(tuple(k.typeof_pyval(a) for a in args))
+    ov = k.overloads.get(tuple(k.typeof_pyval(a) for a in args))
+    entry = getattr(ov, "entry_point", None) or k
+    field, h, w, start = args[0], args[1], args[2], args[11]
+    _ENTRIES[(field.flags.writeable, h.__class__, w.__class__, start.__class__)] = entry
+    return entry
+
+
 def compiled_available() -> bool:
     """Whether the compiled path is in use (numba installed and ``FIR_COMPILED`` not ``0``)."""
     return _numba is not None and _ENABLED
@@ -585,8 +608,8 @@ def run_plan_burst(port, plan: Plan, ctx: _Ctx, verbs, first_reference=None, sta
     if buf is None:
         return None
     names = lay.names
-    cen, cstate, sp, sr, counts, scratch, seg, out, state = lay._work
-    cstate[:] = 0
+    cen, cstate, sp, sr, counts, scratch, seg, out = lay._work
+    cstate.fill(0)
     if known:
         for j, nm in enumerate(names):
             c = known.get(nm)
@@ -595,38 +618,45 @@ def run_plan_burst(port, plan: Plan, ctx: _Ctx, verbs, first_reference=None, sta
                 cen[j, 1] = c[1]
                 cstate[j] = 3
     fr = first_reference
-    if _PLAN_KERNEL(np.frombuffer(buf, np.uint8), h, w, lay.ints, lay.floats, lay.points,
-                    lay.markers, lay.excludes, lay.lim_r, lay.lim_c, lay.aspect, start,
-                    fr is not None, 0.0 if fr is None else float(fr[0]),
-                    0.0 if fr is None else float(fr[1]), cen, cstate, sp, sr, counts, scratch,
-                    seg):
+    field = np.frombuffer(buf, np.uint8)
+    args = (field, h, w, lay.ints, lay.floats, lay.points, lay.markers, lay.excludes, lay.lim_r,
+            lay.lim_c, lay.aspect, start, fr is not None, 0.0 if fr is None else float(fr[0]),
+            0.0 if fr is None else float(fr[1]), cen, cstate, sp, sr, counts, scratch, seg)
+    # every argument but the field's bytes (read-only or not) and the three whole numbers has
+    # one type whatever the plan: the Layout's arrays are made alike
+    entry = _ENTRIES.get((field.flags.writeable, h.__class__, w.__class__, start.__class__))
+    if entry is None:
+        entry = _entry(args)
+    if entry(*args):
         return None
-    state[:] = cstate
     o = out.tolist()
     probes, pixels, n_centres, n_excl = o[:4]
     if not verbs[1]({"probe": probes, "pixel": pixels, "centre": n_centres,
                      "exclusion_check": n_excl}, probes + pixels):
         return None
     k = len(names)
-    return field_result(names, cen.tolist(), o[4:4 + k], o[4 + k:4 + 2 * k], o[4 + 2 * k:],
-                        known)
+    return field_result(names, cen.tolist(), cstate.tolist(), o[4:4 + k], o[4 + k:], known)
 
 
 def field_result(names, cen, cstate, sp, sr, known=None) -> FieldResult:
     """A :class:`FieldResult` from one field's kernel output (as Python lists)."""
+    if not known:               # the usual field: a marker is found (state 2) or not
+        return FieldResult({nm: (c[0], c[1]) if s == 2 else None
+                            for nm, s, c in zip(names, cstate, cen)}, None,
+                           {nm: {"probes": p, "reads": r}
+                            for nm, p, r in zip(names, sp, sr) if p >= 0})
     centres = {}
     stats = {}
     for j, nm in enumerate(names):
         s = cstate[j]
         if s == 2:
             centres[nm] = (cen[j][0], cen[j][1])
-        elif s == 1 or not known:
+        elif s == 1:
             centres[nm] = None
         else:
             centres[nm] = known.get(nm)
         if sp[j] >= 0:
             stats[nm] = {"probes": sp[j], "reads": sr[j]}
-    if known:
-        for nm, c in known.items():
-            centres.setdefault(nm, c)
+    for nm, c in known.items():
+        centres.setdefault(nm, c)
     return FieldResult(centres, None, stats)
