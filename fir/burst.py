@@ -512,11 +512,14 @@ def _warm_up() -> None:
     bufs = np.zeros((1, 256), np.uint8)
     run_layout_batch(lay, bufs, 16, 16)
     k = len(lay.names)
-    _PLAN_KERNEL(bufs[0], 16, 16, lay.ints, lay.floats, lay.points, lay.markers, lay.excludes,
-                 lay.lim_r, lay.lim_c, lay.aspect, 0, False, 0.0, 0.0,
-                 np.zeros((k, 2)), np.zeros(k, np.int8), np.zeros(k, np.int64),
-                 np.zeros(k, np.int64), np.zeros(4, np.int64), np.zeros(_SCRATCH),
-                 np.zeros(64, np.int64))
+    fixed = bufs[0].copy()
+    fixed.flags.writeable = False        # a stored field's snapshot: its own compiled version
+    for field in (bufs[0], fixed):
+        _PLAN_KERNEL(field, 16, 16, lay.ints, lay.floats, lay.points, lay.markers, lay.excludes,
+                     lay.lim_r, lay.lim_c, lay.aspect, 0, False, 0.0, 0.0,
+                     np.zeros((k, 2)), np.zeros(k, np.int8), np.zeros(k, np.int64),
+                     np.zeros(k, np.int64), np.zeros(4, np.int64), np.zeros(_SCRATCH),
+                     np.zeros(64, np.int64))
 
 
 _ENTRIES: dict = {}
