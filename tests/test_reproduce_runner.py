@@ -7,6 +7,7 @@ import pytest
 from vme_sim.costs import CostTable
 
 from fir.reproduce.claims import STATUSES
+from fir.reproduce.context import Context
 from fir.reproduce.runner import EXPERIMENTS, reproduce
 
 
@@ -78,6 +79,33 @@ def test_jobs_change_nothing_but_the_timings(tmp_path):
         (tmp_path / "two" / "report.md").read_bytes()
     assert sorted(p.name for p in (tmp_path / "one").iterdir()) == \
         sorted(p.name for p in (tmp_path / "two").iterdir())
+
+
+def test_split_experiment_gives_the_same_files_on_any_number_of_processes(tmp_path):
+    """capacity's parts spread over three processes give the results and report of one."""
+    from fir.reproduce import capacity
+    from fir.reproduce.runner import result_differences
+
+    one = reproduce(tmp_path / "one", only=("capacity",), quick=True, jobs=1)
+    three = reproduce(tmp_path / "three", only=("capacity",), quick=True, jobs=3)
+    assert len(capacity.parts(Context(CostTable(), tmp_path, quick=True))) > 3
+    assert result_differences(one, three) == []
+    assert (tmp_path / "one" / "report.md").read_bytes() == \
+        (tmp_path / "three" / "report.md").read_bytes()
+
+
+def test_context_part_takes_a_given_part_and_computes_a_missing_one(tmp_path):
+    """Context.part hands back a part computed elsewhere and computes only the others."""
+    asked = []
+
+    def compute(ctx, key):
+        asked.append(key)
+        return f"computed {key}"
+
+    ctx = Context(CostTable(), tmp_path, parts={"a": "given a"})
+    assert ctx.part("a", compute) == "given a"
+    assert ctx.part("b", compute) == "computed b"
+    assert asked == ["b"]
 
 
 def test_result_differences_finds_a_changed_number():

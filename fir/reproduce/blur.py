@@ -54,7 +54,7 @@ from .claims import REPRODUCED, Claim, Rule
 from .context import Context
 from .film import Film, film_rig
 
-__all__ = ["TITLE", "run", "EXPOSURES", "cog_plan", "run_records", "untimed_field",
+__all__ = ["TITLE", "run", "parts", "part", "EXPOSURES", "cog_plan", "run_records", "untimed_field",
            "centre_stats", "pooled", "marker_speeds", "measure_exposure"]
 
 TITLE = "blur at speed: chord centre, centre of gravity, shutter and strobe (claim 6)"
@@ -449,12 +449,40 @@ def strobe_images(scene, exposure, fields: int, seed: int = 1,
             "new_sample_fraction": new / (fields - 1)}
 
 
-def run(ctx: Context) -> list[Claim]:
-    """Film the gait under each exposure; compare chords and centre of gravity."""
-    seconds = ctx.pick(4.0, 1.0)
-    fields = int(round(seconds * 50))
+def _setting(ctx: Context):
+    """What every exposure of the run shares: fields, scene, plan, speeds and the fastest fields."""
+    fields = int(round(ctx.pick(4.0, 1.0) * 50))
     scene = GaitScene(seed=ctx.seed)
     plan = load_plan("gait6")
+    speeds = marker_speeds(scene, fields)
+    fast_idx = [plan.markers.index(nm) for nm in FAST]
+    fast_speed = speeds[:, fast_idx].max(axis=1)
+    n_fast = max(1, fields // 10)
+    fastest = [int(k) for k in np.argsort(fast_speed)[::-1][:n_fast]]
+    return fields, scene, plan, speeds, n_fast, fastest
+
+
+def parts(ctx: Context) -> tuple[str, ...]:
+    """The claim's independent parts: one per exposure (:data:`EXPOSURES`), see :func:`part`."""
+    return tuple(k for k, _ in EXPOSURES)
+
+
+def part(ctx: Context, key: str) -> dict[str, Any]:
+    """Exposure ``key`` measured (:func:`measure_exposure`), with the roundness and the strobe
+    images of the fastest fields; what :func:`run` needs of it, whichever process ran it."""
+    fields, scene, plan, _speeds, _n_fast, fastest = _setting(ctx)
+    exp = _exposure(key)
+    m = measure_exposure(scene, exp, fields, ctx.costs, seed=ctx.seed, plan=plan, film=ctx.film)
+    rig = ctx.rig(scene, camera=Camera(exposure=exp))
+    m["round_fast"] = roundness(rig, m["records"], FAST, plan.marker_diameter, plan.diameter_px,
+                                fastest)
+    m["images_fastest"] = strobe_images(scene, exp, fields, ctx.seed, look=fastest, film=ctx.film)
+    return m
+
+
+def run(ctx: Context) -> list[Claim]:
+    """Film the gait under each exposure; compare chords and centre of gravity."""
+    fields, scene, plan, speeds, n_fast, fastest = _setting(ctx)
     d_rows = plan.marker_diameter
     d_cols = plan.diameter_px
     ctx.scene["blur"] = {"scene": scene.params(), "fields": fields, "plan": plan.name,
@@ -465,22 +493,8 @@ def run(ctx: Context) -> list[Claim]:
         refused = None
     except ValueError as exc:
         refused = str(exc)
-    speeds = marker_speeds(scene, fields)
     names = plan.markers
-    fast_idx = [names.index(nm) for nm in FAST]
-    fast_speed = speeds[:, fast_idx].max(axis=1)
-    n_fast = max(1, fields // 10)
-    fastest = [int(k) for k in np.argsort(fast_speed)[::-1][:n_fast]]
-    res: dict[str, dict] = {}
-    for key, _label in EXPOSURES:
-        exp = _exposure(key)
-        m = measure_exposure(scene, exp, fields, ctx.costs, seed=ctx.seed, plan=plan,
-                             film=ctx.film)
-        rig = ctx.rig(scene, camera=Camera(exposure=exp))
-        m["round_fast"] = roundness(rig, m["records"], FAST, d_rows, d_cols, fastest)
-        m["images_fastest"] = strobe_images(scene, exp, fields, ctx.seed, look=fastest,
-                                            film=ctx.film)
-        res[key] = m
+    res = {key: ctx.part(key, part) for key in parts(ctx)}
     fig_err = _figure_errors(ctx, res, speeds, names)
     fig_img = _figure_images(ctx, scene, fastest[0] if fastest else 0, plan)
     data = {key: {

@@ -27,6 +27,7 @@ from __future__ import annotations
 import functools
 import math
 from dataclasses import dataclass, replace
+from typing import Any
 
 from vme_sim.video import FIELD_COLS, FIELD_NS, FIELD_ROWS, PICTURE_HEIGHT_LINES, PIXEL_ASPECT
 
@@ -626,29 +627,32 @@ def lattice_comparison(costs, fields: int, seed: int, scene, *,
     what would make them fit (:func:`smallest_change`) and ``smallest_change_on_rig`` how the
     plan runs at that cost.  Every rig films through ``film`` if given.
     """
-    out = []
-    for case in LATTICES:
-        plan = gait_plan(case)
-        fir = fir_run(plan, costs, fields, seed, scene, film=film)
-        worst3 = worst_case_fraction(3, costs, lattice=case.lattice)
-        rig3 = systematic_tracks(3, 0.5, fields, costs, seed, case.lattice, film=film)
-        row = {"lattice": case.label, "kind": case.kind, "spacing_d": case.spacing,
-               "paper": case.is_paper, "plan": plan.name, "fir": fir,
-               "six_fit": fir["markers"] == 6 and fir["fits"] and fir["tracked"],
-               "systematic_worst_case_fraction_3": worst3,
-               "systematic_half_picture_markers": half_picture_markers(costs, case.lattice),
-               "systematic_half_picture_3_on_rig": list(rig3),
-               "three_in_half": worst3 >= 0.5 and rig3[0],
-               "area_ratio": fir["box_fraction"] / worst3 if worst3 else None}
-        if case.is_paper:
-            change = smallest_change(plan, costs)
-            row["smallest_change"] = change
-            if change and change["op"]:
-                cheaper = replace(costs, **{f"{change['op']}_ns": round(change["to_ms"] * 1e6)})
-                row["smallest_change_on_rig"] = fir_run(plan, cheaper, fields, seed, scene,
-                                                        film=film)
-        out.append(row)
-    return out
+    return [lattice_case(case, costs, fields, seed, scene, film=film) for case in LATTICES]
+
+
+def lattice_case(case: "LatticeCase", costs, fields: int, seed: int, scene, *,
+                 film: Film | None = None) -> dict:
+    """One row of :func:`lattice_comparison`: the three-against-six claim on ``case``."""
+    plan = gait_plan(case)
+    fir = fir_run(plan, costs, fields, seed, scene, film=film)
+    worst3 = worst_case_fraction(3, costs, lattice=case.lattice)
+    rig3 = systematic_tracks(3, 0.5, fields, costs, seed, case.lattice, film=film)
+    row = {"lattice": case.label, "kind": case.kind, "spacing_d": case.spacing,
+           "paper": case.is_paper, "plan": plan.name, "fir": fir,
+           "six_fit": fir["markers"] == 6 and fir["fits"] and fir["tracked"],
+           "systematic_worst_case_fraction_3": worst3,
+           "systematic_half_picture_markers": half_picture_markers(costs, case.lattice),
+           "systematic_half_picture_3_on_rig": list(rig3),
+           "three_in_half": worst3 >= 0.5 and rig3[0],
+           "area_ratio": fir["box_fraction"] / worst3 if worst3 else None}
+    if case.is_paper:
+        change = smallest_change(plan, costs)
+        row["smallest_change"] = change
+        if change and change["op"]:
+            cheaper = replace(costs, **{f"{change['op']}_ns": round(change["to_ms"] * 1e6)})
+            row["smallest_change_on_rig"] = fir_run(plan, cheaper, fields, seed, scene,
+                                                    film=film)
+    return row
 
 
 def fir_capacity(ctx: Context, fields: int) -> list[dict]:
@@ -656,9 +660,42 @@ def fir_capacity(ctx: Context, fields: int) -> list[dict]:
     from vme_sim.scene.gait import GaitScene
 
     scene = GaitScene(seed=ctx.seed)
-    ctx.scene.setdefault("capacity_gait", scene.params())
     return [fir_run(plan, ctx.costs, fields, ctx.seed, scene, film=ctx.film)
             for _, plan in gait_prefixes(gait_plan(FRONTIER))]
+
+
+def _sizes(ctx: Context) -> tuple[int, int]:
+    """Fields of every rig run and bisection steps of the systematic scan's frontier."""
+    return ctx.pick(250, 60), ctx.pick(7, 4)
+
+
+MARKER_COUNTS = tuple(range(1, 7))
+"""Marker counts of the systematic scan's frontier."""
+
+
+def parts(ctx: Context) -> tuple[str, ...]:
+    """The search claim's independent parts (see :func:`part`): the frontier's bisection for
+    each marker count, FIR's prefixes, and each lattice of :data:`LATTICES`."""
+    return (tuple(f"bisection-{n}" for n in MARKER_COUNTS) + ("fir",)
+            + tuple(f"lattice-{i}" for i in range(len(LATTICES))))
+
+
+def part(ctx: Context, key: str) -> Any:
+    """Part ``key`` of :func:`parts`: :func:`largest_fraction` for ``bisection-N``,
+    :func:`fir_capacity` for ``fir``, :func:`lattice_case` for ``lattice-I``."""
+    from vme_sim.scene.gait import GaitScene
+
+    fields, steps = _sizes(ctx)
+    kind, _, index = key.rpartition("-")
+    if key == "fir":
+        return fir_capacity(ctx, fields)
+    if kind == "bisection":
+        return largest_fraction(int(index), fields, ctx.costs, ctx.seed, steps,
+                                FRONTIER.lattice, film=ctx.film)
+    if kind == "lattice":
+        return lattice_case(LATTICES[int(index)], ctx.costs, fields, ctx.seed,
+                            GaitScene(seed=ctx.seed), film=ctx.film)
+    raise ValueError(f"key must be one of {', '.join(parts(ctx))}, got {key!r}")
 
 
 def run(ctx: Context) -> list[Claim]:
@@ -726,23 +763,21 @@ def search(ctx: Context) -> Claim:
     """The capacity of both strategies, on the rig and on three lattices, and the frontier figure."""
     from vme_sim.scene.gait import GaitScene
 
-    fields = ctx.pick(250, 60)
-    steps = ctx.pick(7, 4)
-    ns = tuple(range(1, 7))
+    fields, steps = _sizes(ctx)
+    ns = MARKER_COUNTS
     lat = FRONTIER.lattice
     ctx.say(f"  systematic scan on {FRONTIER.label}: largest area for 1..6 markers (bisection on "
             f"rig runs)")
-    sim = {n: largest_fraction(n, fields, ctx.costs, ctx.seed, steps, lat, film=ctx.film)
-           for n in ns}
+    sim = {n: ctx.part(f"bisection-{n}", part) for n in ns}
     worst = {n: worst_case_fraction(n, ctx.costs, lattice=lat) for n in ns}
     smallest = {n: smallest_fraction(n) for n in ns}
     n_sys = max_systematic_markers(ctx.costs, lattice=lat)
     ctx.say(f"  FIR: {FRONTIER.plan} and its prefixes on the gait scene")
-    fir = fir_capacity(ctx, fields)
+    ctx.scene.setdefault("capacity_gait", GaitScene(seed=ctx.seed).params())
+    fir = ctx.part("fir", part)
     full = fir[-1]
     ctx.say("  three against six on the paper's lattice and both covering limits")
-    lattices = lattice_comparison(ctx.costs, fields, ctx.seed, GaitScene(seed=ctx.seed),
-                                  film=ctx.film)
+    lattices = [ctx.part(f"lattice-{i}", part) for i in range(len(LATTICES))]
     paper = next(c for c in lattices if c["paper"])
     six_at = [c["lattice"] for c in lattices if c["six_fit"]]
     three_at = [c["lattice"] for c in lattices if c["three_in_half"]]

@@ -5,7 +5,7 @@ from __future__ import annotations
 import logging
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Callable
+from typing import Any, Callable
 
 from vme_sim.camera import Camera
 from vme_sim.costs import CostTable
@@ -41,6 +41,9 @@ class Context:
     film : Film
         The fields filmed so far in this process (:mod:`fir.reproduce.film`), shared by the
         rigs :meth:`rig` builds; a new one by default.
+    parts : dict
+        Parts of a split experiment already computed elsewhere, by key (see :meth:`part`);
+        empty by default, when the experiment computes each part itself.
     """
 
     costs: CostTable
@@ -51,6 +54,7 @@ class Context:
     figures: dict[str, str] = field(default_factory=dict)
     scene: dict = field(default_factory=dict)
     film: Film = field(default_factory=Film, repr=False)
+    parts: dict = field(default_factory=dict, repr=False)
 
     def rig(self, scene, camera: Camera | None = None, **kwargs) -> Rig:
         """A :class:`vme_sim.rig.Rig` filming ``scene`` through :attr:`film`, with the run's
@@ -58,6 +62,19 @@ class Context:
         kwargs.setdefault("costs", self.costs)
         kwargs.setdefault("seed", self.seed)
         return self.film.rig(scene, camera, **kwargs)
+
+    def part(self, key: str, compute: Callable[["Context", str], Any]) -> Any:
+        """Part ``key`` of a split experiment: from :attr:`parts` when it was computed there,
+        else ``compute(self, key)``.
+
+        An experiment split into parts (a module with ``parts(ctx)`` and ``part(ctx, key)``)
+        asks for each of them through this method, so that it gives the same results whether
+        the runner computed its parts on other processes or not.  A part depends only on the
+        run's settings and its key, and writes no figure and no scene.
+        """
+        if key in self.parts:
+            return self.parts[key]
+        return compute(self, key)
 
     def figure_path(self, name: str, caption: str) -> Path:
         """Path for figure ``name`` (a PNG file name) in the output folder.

@@ -189,17 +189,43 @@ class _Outcome:
     said: tuple
 
 
-def _experiment(settings: _Settings, film: Film, name: str) -> _Outcome:
-    """Run experiment ``name`` with its own :class:`Context` over the run's film."""
+def _context(settings: _Settings, film: Film, said: list, parts: dict | None = None) -> Context:
+    return Context(costs=settings.costs, out_dir=settings.out_dir, quick=settings.quick,
+                   seed=settings.seed, say=said.append, film=film, parts=dict(parts or {}))
+
+
+def _experiment(settings: _Settings, film: Film, name: str, parts: dict | None = None,
+                part_seconds: float = 0.0, part_said: tuple = ()) -> _Outcome:
+    """Run experiment ``name`` with its own :class:`Context` over the run's film, given the
+    ``parts`` of it already computed (:meth:`Context.part`), which took ``part_seconds``."""
     module = importlib.import_module(f"fir.reproduce.{name}")
     said: list[str] = []
-    ctx = Context(costs=settings.costs, out_dir=settings.out_dir, quick=settings.quick,
-                  seed=settings.seed, say=said.append, film=film)
+    ctx = _context(settings, film, said, parts)
     t0 = time.perf_counter()
     claims = [c.to_json() for c in module.run(ctx)]
-    seconds = round(time.perf_counter() - t0, 2)
+    seconds = round(time.perf_counter() - t0 + part_seconds, 2)
     return _Outcome(name, module.TITLE, claims, dict(ctx.figures), dict(ctx.scene), seconds,
-                    tuple(said))
+                    tuple(said) + tuple(part_said))
+
+
+def _part_keys(settings: _Settings, name: str) -> tuple[str, ...]:
+    """The keys of experiment ``name``'s independent parts (none if it is not split)."""
+    module = importlib.import_module(f"fir.reproduce.{name}")
+    if not hasattr(module, "parts"):
+        return ()
+    return tuple(module.parts(_context(settings, Film(), [])))
+
+
+def _part(settings: _Settings, film: Film, name: str, key: str) -> tuple[Any, float, tuple]:
+    """Part ``key`` of experiment ``name``: its value, the seconds it took and what it said."""
+    module = importlib.import_module(f"fir.reproduce.{name}")
+    said: list[str] = []
+    ctx = _context(settings, film, said)
+    t0 = time.perf_counter()
+    value = module.part(ctx, key)
+    if ctx.figures or ctx.scene:
+        raise RuntimeError(f"part {key!r} of {name} wrote a figure or a scene: only run() may")
+    return value, time.perf_counter() - t0, tuple(said)
 
 
 def _worker_setup(settings: _Settings) -> tuple[_Settings, Film]:
@@ -208,28 +234,54 @@ def _worker_setup(settings: _Settings) -> tuple[_Settings, Film]:
 
 
 def _worker_run(state: tuple[_Settings, Film], chunk: list) -> tuple[list, float]:
+    """Each ``(name, key, parts)`` of ``chunk``: part ``key`` of experiment ``name``, or (key
+    None) the experiment given its ``parts`` computed so far."""
     settings, film = state
     t0 = time.perf_counter()
-    out = [_experiment(settings, film, name) for name in chunk]
+    out = []
+    for name, key, parts in chunk:
+        if key is None:
+            out.append(_experiment(settings, film, name, *(parts or ({}, 0.0, ()))))
+        else:
+            out.append((name, key, _part(settings, film, name, key)))
     return out, time.perf_counter() - t0
 
 
 def _in_parallel(settings: _Settings, order: list[str], jobs: int,
                  finished: Callable[[_Outcome], None]) -> None:
-    """Run the experiments of ``order`` on ``jobs`` processes, one at a time each; report each
-    as it finishes.  An experiment's error is raised here, after the others are stopped."""
+    """Run the experiments of ``order`` on ``jobs`` processes, one task at a time each; report
+    each as it finishes.  An experiment split into parts (:meth:`Context.part`) is one task a
+    part, and once every part is back, one more that runs it over them; its parts are handed
+    to it by key, so its results do not depend on where or in what order they ran.  An
+    experiment's error is raised here, after the others are stopped."""
     import concurrent.futures as cf
 
     from fir.sweep.engine import LocalEngine
 
+    keys = {name: _part_keys(settings, name) for name in order}
+    got: dict[str, dict] = {name: {} for name in order}
+    spent: dict[str, float] = {name: 0.0 for name in order}
+    said: dict[str, dict] = {name: {} for name in order}
     engine = LocalEngine(jobs, _worker_setup, settings)
     try:
-        pending = {engine.submit(_worker_run, [name]) for name in order}
+        pending = set()
+        for name in order:
+            tasks = [(name, key, None) for key in keys[name]] or [(name, None, None)]
+            pending |= {engine.submit(_worker_run, [task]) for task in tasks}
         while pending:
             done, pending = cf.wait(pending, return_when=cf.FIRST_COMPLETED)
             for fut in done:
-                for outcome in fut.result()[0]:
-                    finished(outcome)
+                for item in fut.result()[0]:
+                    if isinstance(item, _Outcome):
+                        finished(item)
+                        continue
+                    name, key, (value, seconds, words) = item
+                    got[name][key], said[name][key] = value, words
+                    spent[name] += seconds
+                    if len(got[name]) == len(keys[name]):
+                        words = tuple(w for k in keys[name] for w in said[name][k])
+                        pending.add(engine.submit(_worker_run, [(name, None, (
+                            got[name], spent[name], words))]))
     finally:
         engine.close()
 
