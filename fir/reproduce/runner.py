@@ -10,6 +10,15 @@ runs them in this process one after another, or on several processes at once
 reports progress as each finishes, and writes ``results.json`` and
 ``report.md`` into the output folder, each through a temporary file so that a
 failed run leaves no half-written report.
+
+An experiment too long to leave to one process is split into parts: its module
+also has ``parts(ctx)``, the keys of parts that depend only on the run's
+settings, and ``part(ctx, key)``, which computes one; its ``run`` asks for each
+through :meth:`Context.part`.  In one process ``run`` computes them itself; on
+several, each part is a task of its own, and once all are back one more task
+runs the experiment over them, handed to it by key.  So the blur claim's six
+exposures and the capacity claim's bisections, FIR runs and lattices are spread
+over the processes, and the files are the same whatever ``jobs`` is.
 """
 
 from __future__ import annotations
@@ -78,7 +87,8 @@ def reproduce(out_dir: Path, costs: CostTable | None = None, quick: bool = False
         Processes that run experiments at the same time, 1 to :data:`MAX_JOBS` (1: all in
         this process).  Every experiment is independent of the others and the results are
         merged in report order, so the files written are the same whatever ``jobs`` is
-        (but for ``experiment_seconds``).
+        (but for ``experiment_seconds``: of a split experiment, the seconds of its parts
+        and of its run over them added up, whichever processes ran them).
 
     Returns
     -------
@@ -158,7 +168,8 @@ LONGEST_FIRST: tuple[str, ...] = ("blur", "capacity", "spacing", "rotation", "fi
                                   "sync", "chords", "matrices", "interference")
 """Experiments started first when several run at once, the longest first (as measured in
 ``experiment_seconds`` of a run on two processes), so that the short ones fill in around them
-and the processes finish together.  Only the order in which they start: never the results."""
+and the processes finish together (a split experiment's parts start in its place).  Only the
+order in which they start: never the results."""
 
 
 def _start_order(names: tuple[str, ...]) -> list[str]:
