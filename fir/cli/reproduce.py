@@ -21,8 +21,8 @@ def register(sub: argparse._SubParsersAction) -> None:
                     "table: the paper's figure, the emulator's, and whether they agree. "
                     "The experiments run on --jobs processes at once; the files are the same "
                     "whatever --jobs is. Measured on a 2-core AMD EPYC (AVX2) while other work "
-                    "loaded its cores (load average 2-3): 30-34 s of wall time on two "
-                    "processes, 34-37 s of CPU; before it ran on every core it took 42 s on "
+                    "loaded its cores: 30-34 s of wall time on two processes at load average "
+                    "2-3, 47-54 s at load 3-4, 34-39 s of CPU; before it ran on every core it took 42 s on "
                     "an idle core (41 s of CPU). --quick on two processes: 76 s at load 9-11 "
                     "(23 s of CPU), measured before the longest experiments were split.")
     p.add_argument("--out", metavar="DIR", default="reproduction",
