@@ -46,8 +46,6 @@ import time
 
 import numpy as np
 
-from vme_sim.jit import compile_cached
-
 from .plan import Plan
 from .search import FieldResult, _Ctx
 
@@ -487,6 +485,8 @@ def _kernels():
     global _PLAN_KERNEL, _BATCH_KERNEL, _COMPILE_S
     if _PLAN_KERNEL is None:
         t0 = time.perf_counter()
+        # imported here: the algorithm's modules load no emulator module until they compile
+        from vme_sim.jit import compile_cached
         g = globals()
         # each kernel sees the compiled functions it calls through the module's globals
 
