@@ -61,3 +61,36 @@ def test_the_cache_is_kept_when_it_can_be_written():
     ns = {"_plus_one": _plus_one}
     assert compile_cached(numba, ns, ("_plus_one",), lambda: ns["_plus_one"](1)) is True
     assert ns["_plus_one"](1) == 2
+
+
+def test_a_signal_while_compiling_is_delivered_after_it():
+    """SIGTERM sent while the kernels compile reaches the program's handler only once they
+    are compiled (inside LLVM's callbacks its exception could stop nothing)."""
+    import os
+    import signal
+    import threading
+
+    if not hasattr(signal, "pthread_sigmask"):
+        pytest.skip("signals cannot be held on this platform (no pthread_sigmask)")
+    if threading.current_thread() is not threading.main_thread():
+        pytest.skip("signals are held only in the main thread")
+    got = []
+
+    class FakeNumba:                   # compile_cached without numba: njit leaves f as it is
+        @staticmethod
+        def njit(**kw):
+            return lambda f: f
+
+    def warm_up():
+        os.kill(os.getpid(), signal.SIGTERM)
+        got.append("compiled")         # the handler has not run yet
+
+    old = signal.signal(signal.SIGTERM, lambda s, f: got.append("signal"))
+    try:
+        compile_cached(FakeNumba, {"f": _plus_one}, ("f",), warm_up)
+        for _ in range(100):           # delivered when the mask is lifted
+            if "signal" in got:
+                break
+    finally:
+        signal.signal(signal.SIGTERM, old)
+    assert got == ["compiled", "signal"]

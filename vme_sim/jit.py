@@ -5,11 +5,19 @@ it is compiled.  Where that write fails for a reason numba does not expect -- a 
 file size (``ulimit -f``), a full disk -- it raises ``OSError`` from the first call, and a
 run would fail for its cache.  :func:`compile_cached` then compiles the kernels again
 without the cache: slower to start, the same machine code.
+
+A signal that arrives while numba compiles or loads lands inside LLVM's callbacks, where
+the exception the program's handler raises cannot stop anything (Python prints it as
+ignored, a traceback on stderr, and the compile goes on).  So SIGINT and SIGTERM are held
+back while the kernels are compiled and delivered when they are done.
 """
 
 from __future__ import annotations
 
-from typing import Callable, Iterable
+import contextlib
+import signal
+import threading
+from typing import Callable, Iterable, Iterator
 
 __all__ = ["compile_cached"]
 
@@ -36,6 +44,11 @@ def compile_cached(numba, namespace: dict, names: Iterable[str],
         Whether the kernels are cached on disk (False: the cache could not be written).
     """
     names = tuple(names)
+    with _signals_held():
+        return _compile(numba, namespace, names, warm_up)
+
+
+def _compile(numba, namespace: dict, names: tuple, warm_up: Callable[[], None]) -> bool:
     for cache in (True, False):
         jit = numba.njit(cache=cache, nogil=True)
         for name in names:
@@ -49,3 +62,17 @@ def compile_cached(numba, namespace: dict, names: Iterable[str],
             continue
         return cache
     raise AssertionError("unreachable")  # pragma: no cover
+
+
+@contextlib.contextmanager
+def _signals_held() -> Iterator[None]:
+    """SIGINT and SIGTERM blocked within the block, delivered after it (main thread, POSIX)."""
+    if (not hasattr(signal, "pthread_sigmask")
+            or threading.current_thread() is not threading.main_thread()):
+        yield
+        return
+    old = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT, signal.SIGTERM})
+    try:
+        yield
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, old)
