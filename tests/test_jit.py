@@ -65,13 +65,12 @@ def test_the_cache_is_kept_when_it_can_be_written():
 
 def test_a_signal_while_compiling_is_delivered_after_it():
     """SIGTERM sent while the kernels compile reaches the program's handler only once they
-    are compiled (inside LLVM's callbacks its exception could stop nothing)."""
+    are compiled (inside LLVM's callbacks its exception could stop nothing), whichever
+    thread of the process the signal is delivered to."""
     import os
     import signal
     import threading
 
-    if not hasattr(signal, "pthread_sigmask"):
-        pytest.skip("signals cannot be held on this platform (no pthread_sigmask)")
     if threading.current_thread() is not threading.main_thread():
         pytest.skip("signals are held only in the main thread")
     got = []
@@ -88,9 +87,6 @@ def test_a_signal_while_compiling_is_delivered_after_it():
     old = signal.signal(signal.SIGTERM, lambda s, f: got.append("signal"))
     try:
         compile_cached(FakeNumba, {"f": _plus_one}, ("f",), warm_up)
-        for _ in range(100):           # delivered when the mask is lifted
-            if "signal" in got:
-                break
     finally:
         signal.signal(signal.SIGTERM, old)
     assert got == ["compiled", "signal"]

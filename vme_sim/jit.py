@@ -8,8 +8,8 @@ without the cache: slower to start, the same machine code.
 
 A signal that arrives while numba compiles or loads lands inside LLVM's callbacks, where
 the exception the program's handler raises cannot stop anything (Python prints it as
-ignored, a traceback on stderr, and the compile goes on).  So SIGINT and SIGTERM are held
-back while the kernels are compiled and delivered when they are done.
+ignored, a traceback on stderr, and the compile goes on).  So SIGINT and SIGTERM are only
+noted while the kernels are compiled, and handed to the program's handler when they are done.
 """
 
 from __future__ import annotations
@@ -66,13 +66,27 @@ def _compile(numba, namespace: dict, names: tuple, warm_up: Callable[[], None]) 
 
 @contextlib.contextmanager
 def _signals_held() -> Iterator[None]:
-    """SIGINT and SIGTERM blocked within the block, delivered after it (main thread, POSIX)."""
-    if (not hasattr(signal, "pthread_sigmask")
-            or threading.current_thread() is not threading.main_thread()):
+    """SIGINT and SIGTERM noted within the block, handled after it (main thread only).
+
+    The program's handlers are swapped for one that only notes the signal (a blocked signal
+    mask would not do: it holds back only the calling thread's signals, and a signal
+    delivered to another thread, BLAS's for one, still runs the handler in this one), and
+    the first signal noted is handed to the handler that was in place, once it is back.
+    """
+    if threading.current_thread() is not threading.main_thread():
         yield
         return
-    old = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT, signal.SIGTERM})
+    noted: list[int] = []
+    signums = (signal.SIGINT, signal.SIGTERM)
+    old = {s: signal.signal(s, lambda signum, frame: noted.append(signum)) for s in signums}
     try:
         yield
     finally:
-        signal.pthread_sigmask(signal.SIG_SETMASK, old)
+        for s, h in old.items():
+            signal.signal(s, h)
+        if noted:
+            h = old[noted[0]]
+            if callable(h):
+                h(noted[0], None)
+            elif h == signal.SIG_DFL:
+                signal.raise_signal(noted[0])
