@@ -87,6 +87,22 @@ def test_a_dead_worker_process_is_a_lost_worker_not_a_crash():
     assert 7 not in got and set(got) <= set(range(20))
 
 
+def test_a_pool_broken_before_a_submit_is_a_lost_worker():
+    """Once a worker has died, queueing more work is LostWorker too, not BrokenProcessPool.
+
+    The pool can notice the death before the drive waits on the chunk that caused it, so the
+    next submit is where it shows (as it did on a busy machine).
+    """
+    engine = LocalEngine(1, _setup, 0)
+    try:
+        with pytest.raises(cf.process.BrokenProcessPool):
+            engine.submit(_die_on_seven, [7]).result()
+        with pytest.raises(LostWorker, match="BrokenProcessPool"):
+            engine.submit(_add_state, [1])
+    finally:
+        engine.close()
+
+
 def test_workers_must_be_a_whole_number():
     """LocalEngine(0) is refused, naming workers."""
     with pytest.raises(ValueError, match="workers"):

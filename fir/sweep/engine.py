@@ -91,7 +91,15 @@ class LocalEngine:
         self.name = f"{workers} local worker{'s' if workers != 1 else ''}"
 
     def submit(self, work: Work, chunk: list) -> cf.Future:
-        return self._pool.submit(_local_call, work, chunk)
+        """Queue a chunk; :class:`LostWorker` when a worker has already died.
+
+        A worker that dies breaks the whole pool, and the pool refuses new work from then on:
+        that may be seen here, before :func:`drive` has waited on the chunk that killed it.
+        """
+        try:
+            return self._pool.submit(_local_call, work, chunk)
+        except cf.process.BrokenProcessPool as exc:
+            raise LostWorker(f"BrokenProcessPool: {exc}") from None
 
     @staticmethod
     def wait(futures: set) -> tuple[set, set]:
