@@ -126,3 +126,37 @@ def test_jobs_out_of_range_is_refused():
     for bad in (0, MAX_JOBS + 1, 1.5, True):
         with pytest.raises(ValueError, match="jobs"):
             reproduce("/nonexistent/never-made", jobs=bad)
+
+
+class _DeadPool:
+    """A stand-in for the process pool whose every chunk comes back from a worker that died."""
+
+    def __init__(self, workers, setup, payload):
+        self.closed = False
+
+    def submit(self, work, chunk):
+        import concurrent.futures as cf
+        from concurrent.futures.process import BrokenProcessPool
+        f = cf.Future()
+        f.set_exception(BrokenProcessPool("A child process terminated abruptly"))
+        return f
+
+    def close(self):
+        self.closed = True
+
+
+def test_a_worker_that_dies_under_jobs_is_one_line_and_no_output(tmp_path, monkeypatch, capsys):
+    """A --jobs worker killed mid-run (out of memory, say) ends reproduce with exit 1, one line
+    naming what happened, and no --out folder; not a BrokenProcessPool traceback."""
+    import fir.sweep.engine
+    from fir.cli.main import main
+
+    monkeypatch.setattr(fir.sweep.engine, "LocalEngine", _DeadPool)
+    out = tmp_path / "never"
+    code = main(["reproduce", "--quick", "--only", "hidden,budget", "--jobs", "2",
+                 "--out", str(out)])
+    err = capsys.readouterr().err
+    assert code == 1
+    assert err.count("\n") == 1 and "worker process died" in err and "Traceback" not in err
+    assert not out.exists()
+    assert list(tmp_path.iterdir()) == []

@@ -1,6 +1,7 @@
 """Sweep engines: chunks sized to about a second, results as they come, a lost worker named."""
 
 import concurrent.futures as cf
+from concurrent.futures.process import BrokenProcessPool
 import os
 
 import pytest
@@ -95,7 +96,7 @@ def test_a_pool_broken_before_a_submit_is_a_lost_worker():
     """
     engine = LocalEngine(1, _setup, 0)
     try:
-        with pytest.raises(cf.process.BrokenProcessPool):
+        with pytest.raises(BrokenProcessPool):
             engine.submit(_die_on_seven, [7]).result()
         with pytest.raises(LostWorker, match="BrokenProcessPool"):
             engine.submit(_add_state, [1])

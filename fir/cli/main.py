@@ -118,6 +118,14 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         sys.stderr.write("fir-rig: interrupted (SIGINT); no output written\n")
         return 130
+    except Exception as exc:
+        from fir.sweep.engine import LostWorker   # here: importing fir.sweep costs 0.3 s
+        if not isinstance(exc, LostWorker):
+            raise
+        # a worker process of --jobs died (killed, or out of memory): the run is incomplete
+        sys.stderr.write(one_line(f"fir-rig {args.command}: error: {exc}; no output written "
+                                  "(run again, or with --jobs 1)") + "\n")
+        return 1
 
 
 if __name__ == "__main__":  # pragma: no cover

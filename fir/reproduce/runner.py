@@ -264,10 +264,12 @@ def _in_parallel(settings: _Settings, order: list[str], jobs: int,
     each as it finishes.  An experiment split into parts (:meth:`Context.part`) is one task a
     part, and once every part is back, one more that runs it over them; its parts are handed
     to it by key, so its results do not depend on where or in what order they ran.  An
-    experiment's error is raised here, after the others are stopped."""
+    experiment's error is raised here, after the others are stopped; a worker process that
+    dies is :class:`fir.sweep.engine.LostWorker`."""
     import concurrent.futures as cf
+    from concurrent.futures.process import BrokenProcessPool
 
-    from fir.sweep.engine import LocalEngine
+    from fir.sweep.engine import LocalEngine, LostWorker
 
     keys = {name: _part_keys(settings, name) for name in order}
     got: dict[str, dict] = {name: {} for name in order}
@@ -282,7 +284,11 @@ def _in_parallel(settings: _Settings, order: list[str], jobs: int,
         while pending:
             done, pending = cf.wait(pending, return_when=cf.FIRST_COMPLETED)
             for fut in done:
-                for item in fut.result()[0]:
+                try:
+                    items = fut.result()[0]
+                except BrokenProcessPool as exc:   # a worker died (killed, or out of memory)
+                    raise LostWorker(f"a worker process died ({exc})") from None
+                for item in items:
                     if isinstance(item, _Outcome):
                         finished(item)
                         continue

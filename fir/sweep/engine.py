@@ -29,6 +29,7 @@ before it stay valid.  Dask itself moves a lost worker's tasks to the others.
 from __future__ import annotations
 
 import concurrent.futures as cf
+from concurrent.futures.process import BrokenProcessPool
 import itertools
 import math
 import multiprocessing
@@ -98,7 +99,7 @@ class LocalEngine:
         """
         try:
             return self._pool.submit(_local_call, work, chunk)
-        except cf.process.BrokenProcessPool as exc:
+        except BrokenProcessPool as exc:
             raise LostWorker(f"BrokenProcessPool: {exc}") from None
 
     @staticmethod
