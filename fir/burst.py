@@ -156,6 +156,42 @@ class Layout:
         self._work = (np.zeros((k, 2)), np.zeros(k, np.int8), out[4:4 + k], out[4 + k:],
                       out[:4], np.zeros(_SCRATCH), np.zeros(64, np.int64), out)
 
+    def run(self, field: np.ndarray, h: int, start: int = 0, first_reference=None,
+            known: dict | None = None) -> list | None:
+        """The kernel on one field: its output as one list, or None when a read would leave
+        the picture.
+
+        ``field`` is the field's bytes, 1-D uint8 of ``h`` rows of ``width``
+        (non-zero = white); ``start``, ``first_reference`` and ``known`` are
+        :func:`fir.search.run_plan`'s.  The list holds the field's counts of
+        :data:`OPS`, then each marker's probes, then its reads (-1: no entry);
+        the markers' centres and states are left in ``_work[0]`` and
+        ``_work[1]`` (see :func:`_plan_kernel`) until the next run.
+        """
+        cen, cstate, sp, sr, counts, scratch, seg, out = self._work
+        cstate.fill(0)
+        if known:
+            for j, nm in enumerate(self.names):
+                c = known.get(nm)
+                if c is not None:
+                    cen[j, 0] = c[0]
+                    cen[j, 1] = c[1]
+                    cstate[j] = 3
+        fr = first_reference
+        args = (field, h, self.width, self.ints, self.floats, self.points, self.markers,
+                self.excludes, self.lim_r, self.lim_c, self.aspect, start, fr is not None,
+                0.0 if fr is None else float(fr[0]), 0.0 if fr is None else float(fr[1]),
+                cen, cstate, sp, sr, counts, scratch, seg)
+        # every argument but the field's bytes (read-only or not) and the three whole numbers
+        # has one type whatever the plan: the Layout's arrays are made alike
+        entry = _ENTRIES.get((field.flags.writeable, h.__class__, self.width.__class__,
+                              start.__class__))
+        if entry is None:
+            entry = _entry(args)
+        if entry(*args):
+            return None
+        return out.tolist()
+
 
 def _kernel_can(plan: Plan, ctx: _Ctx) -> bool:
     """Whether every matrix of ``plan`` is one the kernel does."""
@@ -533,7 +569,7 @@ def _entry(args):
     2.4 µs a call against 1.5 µs without, on the machine of docs/performance.md);
     its compiled function for those types (``entry_point``) takes the same
     arguments and runs the same code without that.  It is kept in
-    ``_ENTRIES`` under what varies from call to call (see :func:`run_plan_burst`);
+    ``_ENTRIES`` under what varies from call to call (see :meth:`Layout.run`);
     where numba offers no such function the dispatcher itself is used.
     """
     k = _PLAN_KERNEL
@@ -610,35 +646,16 @@ def run_plan_burst(port, plan: Plan, ctx: _Ctx, verbs, first_reference=None, sta
     buf = verbs[0]()
     if buf is None:
         return None
-    names = lay.names
-    cen, cstate, sp, sr, counts, scratch, seg, out = lay._work
-    cstate.fill(0)
-    if known:
-        for j, nm in enumerate(names):
-            c = known.get(nm)
-            if c is not None:
-                cen[j, 0] = c[0]
-                cen[j, 1] = c[1]
-                cstate[j] = 3
-    fr = first_reference
-    field = np.frombuffer(buf, np.uint8)
-    args = (field, h, w, lay.ints, lay.floats, lay.points, lay.markers, lay.excludes, lay.lim_r,
-            lay.lim_c, lay.aspect, start, fr is not None, 0.0 if fr is None else float(fr[0]),
-            0.0 if fr is None else float(fr[1]), cen, cstate, sp, sr, counts, scratch, seg)
-    # every argument but the field's bytes (read-only or not) and the three whole numbers has
-    # one type whatever the plan: the Layout's arrays are made alike
-    entry = _ENTRIES.get((field.flags.writeable, h.__class__, w.__class__, start.__class__))
-    if entry is None:
-        entry = _entry(args)
-    if entry(*args):
+    o = lay.run(np.frombuffer(buf, np.uint8), h, start, first_reference, known)
+    if o is None:
         return None
-    o = out.tolist()
     probes, pixels, n_centres, n_excl = o[:4]
     if not verbs[1]({"probe": probes, "pixel": pixels, "centre": n_centres,
                      "exclusion_check": n_excl}, probes + pixels):
         return None
-    k = len(names)
-    return field_result(names, cen.tolist(), cstate.tolist(), o[4:4 + k], o[4 + k:], known)
+    k = len(lay.names)
+    cen, cstate = lay._work[:2]
+    return field_result(lay.names, cen.tolist(), cstate.tolist(), o[4:4 + k], o[4 + k:], known)
 
 
 def field_result(names, cen, cstate, sp, sr, known=None) -> FieldResult:

@@ -49,6 +49,11 @@ account for its work afterwards, in one call:
     that -- the memory changes or the deadline falls before the work would
     end -- and the algorithm does the work again through the verbs.
 
+The emulated host's port also offers both in one call,
+``burst(work) -> bool`` (:meth:`vme_sim.host.HostPort.burst`), for a caller
+that prepared the work once (:meth:`fir.program.FirProgram.burst`);
+:func:`fir.search.run_plan` itself uses only ``snapshot`` and ``settle``.
+
 :func:`burst_verbs` finds them under the same rule as the fast verbs (a
 wrapper does not get them).  :class:`PlainPort` is the reference: it hides the
 fast verbs and forwards every read one point or pixel at a time.

@@ -37,12 +37,12 @@ import numpy as np
 
 from .plan import Plan, load_plan
 from .batch import BatchResult, run_batch
-from .burst import compiled, compiled_available
+from .burst import OPS, Layout, compiled, compiled_available
 from .port import ArrayPort
 from .search import _ctx
 from .strategies import PlanStrategy, SystematicStrategy, TrackingStrategy
 
-__all__ = ["FirProgram", "ProgramBatch", "find_markers", "STRATEGIES"]
+__all__ = ["FirProgram", "ProgramBatch", "FieldBurst", "find_markers", "STRATEGIES"]
 
 STRATEGIES: tuple[str, ...] = ("plan", "systematic", "tracking")
 
@@ -118,6 +118,35 @@ class FirProgram:
             out.update(extra)
         return out
 
+    def burst(self, shape: tuple[int, int]) -> "FieldBurst | None":
+        """The program's work on one field as a burst, prepared once for fields of ``shape``.
+
+        For a caller that runs the program on field after field through ports
+        that offer ``burst`` (:meth:`vme_sim.host.HostPort.burst`): where the
+        port accepts, ``FieldBurst.result()`` is what ``program(port, info)``
+        returns on that port, with the same charges; where it refuses, the
+        caller calls the program.  Only the ``plan`` strategy of this class has
+        one (a subclass that calls the plan otherwise has none), and only while
+        the compiled path is in use for the plan (:func:`fir.burst.compiled`).
+
+        Parameters
+        ----------
+        shape : (int, int)
+            (rows, cols) of the fields, in field lines and pixels.
+
+        Returns
+        -------
+        FieldBurst or None
+        """
+        cls = self.__class__
+        if (self.strategy != "plan" or self._impl.__class__ is not PlanStrategy
+                or (cls is not FirProgram and (cls.__call__ is not FirProgram.__call__
+                                               or cls._output is not FirProgram._output))):
+            return None
+        rows, cols = shape
+        lay = compiled(self.plan, _ctx(self.plan), cols)
+        return None if lay is None else FieldBurst(self, lay, rows)
+
     def batch(self, fields) -> "ProgramBatch | None":
         """The plan's work on every field of ``fields``, counted, in one call; or None.
 
@@ -167,6 +196,52 @@ class ProgramBatch:
     def result(self, i: int) -> dict:
         """Field ``i``'s output, as the program returns it for that field."""
         return self._program._output(self.batch.field(i))
+
+
+class FieldBurst:
+    """A :class:`FirProgram`'s plan on one field as one compiled burst (:meth:`FirProgram.burst`).
+
+    ``burst(pixels)`` runs the plan's kernel on a field's bytes (1-D uint8,
+    row-major, non-zero = white) and returns ``(counts, reads)``: the counts of
+    :attr:`ops` (then more items, to be ignored) and the pixel reads among
+    them; None when a read would leave the picture (the port's verbs then
+    meet the bus error).  :meth:`result` is the program's output for the last
+    field run, the dict ``program(port, info)`` returns, built straight from
+    the kernel's output.
+    """
+
+    __slots__ = ("_lay", "_rows", "_names", "_k", "_reported", "_strategy", "_o")
+
+    ops: tuple[str, ...] = OPS
+    """The operations counted, in the order of the counts."""
+
+    def __init__(self, program: FirProgram, lay: Layout, rows: int) -> None:
+        self._lay = lay
+        self._rows = rows
+        self._names = lay.names
+        self._k = len(lay.names)
+        index = {nm: j for j, nm in enumerate(lay.names)}
+        self._reported = tuple((nm, index[nm]) for nm in program._reported)
+        self._strategy = program.strategy
+        self._o: list | None = None
+
+    def __call__(self, pixels: np.ndarray) -> tuple | None:
+        o = self._o = self._lay.run(pixels, self._rows)
+        return None if o is None else (o, o[0] + o[1])
+
+    def result(self) -> dict:
+        """The program's output for the field last run (as :meth:`FirProgram._output` makes it)."""
+        o, k = self._o, self._k
+        cen, cstate = self._lay._work[:2]
+        cs = cstate.tolist()
+        cn = cen.tolist()
+        rep = self._reported
+        return {"strategy": self._strategy,
+                "centres": {nm: cn[j] if cs[j] == 2 else None for nm, j in rep},
+                "failed": None,
+                "missing": [nm for nm, j in rep if cs[j] != 2],
+                "markers": {nm: {"probes": p, "reads": r}
+                            for nm, p, r in zip(self._names, o[4:4 + k], o[4 + k:]) if p >= 0}}
 
 
 def find_markers(image: np.ndarray, plan: "Plan | str" = "gait6") -> dict:

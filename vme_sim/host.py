@@ -34,6 +34,9 @@ time slice and settles its clock at the end:
   snapshot and no charge would have stopped, so the clock, counts and reads
   end exactly where the verbs above would leave them.  Refused, nothing
   changes and the caller does the work again with those verbs.
+* ``burst(work)``: both in one call, with ``work`` run on the snapshot's
+  pixels in between, for a caller that analyses field after field on one
+  port (:meth:`HostPort.reset` between fields).
 
 Field coordinates (row, col) map to memory line ``2*row + parity``.  A read
 outside the memory raises :class:`vme_sim.errors.BusError` after charging
@@ -339,41 +342,74 @@ class HostPort:
     __slots__ = ("_fs", "_clock", "_cost", "_abandon", "_events", "_c_data", "_c_seen",
                  "_c_from", "_c_until", "_c_buf", "_pixel_ns", "_snap", "memory", "parity", "field",
                  "deadline_ns", "overrun", "counts", "reads", "torn_reads", "deadline_hit",
-                 "start_ns", "_berr", "_berr_at", "bus_timeouts", "_race", "race_lost")
+                 "start_ns", "_berr", "_berr_at", "bus_timeouts", "_race", "race_lost",
+                 "_faults", "_burst_costs")
 
     def __init__(self, host: Host, memory: int, parity: int, field: int, deadline_ns: int,
                  overrun: str, events: list | None) -> None:
         self._fs = host._fs          # Host's own fields (one module): no property calls
-        self._clock = clock = host._clock
+        self._clock = host._clock
         self._cost = cost = host._cost_ns
+        self._faults = host._faults
         race = host._deadline == "race"
         self._abandon = overrun == "abandon" and not race     # a deadline in time
         self._race = overrun == "abandon" and race            # stop at the first torn read
-        self.race_lost: RaceLost | None = None
         self._events = events
+        self.overrun = overrun
+        self._pixel_ns = cost["pixel"]
+        self._burst_costs: tuple = ((), ())     # (ops, their costs) of the last burst()
+        self._begin(memory, parity, field, deadline_ns)
+
+    def _begin(self, memory: int, parity: int, field: int, deadline_ns: int) -> None:
+        """Everything that belongs to one field: nothing charged, nothing read yet."""
+        self.race_lost: RaceLost | None = None
         self.memory = memory
         self.parity = parity
         self.field = field
         self.deadline_ns = deadline_ns
-        self.overrun = overrun
         self.counts: Counts = Counts()
         self.reads = 0
         self.torn_reads = 0
         self.deadline_hit = False
-        self.start_ns = clock.now_ns
+        self.start_ns = self._clock.now_ns
         # the memory as it stands over [_c_from, _c_until): the fast path of reads
         self._c_data = None
         self._c_seen = -1
         self._c_from = 0
         self._c_until = 0
         self._c_buf: memoryview | None = None    # _c_data as flat bytes (for the fast verbs)
-        self._pixel_ns = cost["pixel"]
         self._snap: tuple | None = None     # (now_ns, data, bytes) of the last snapshot()
         # the accesses that time out (faults): the number of the next one, by reads
-        f = host._faults
+        f = self._faults
         self._berr = None if f is None else f.timeouts(field)
         self._berr_at = _NO_TIMEOUT if self._berr is None else self._berr.next
         self.bus_timeouts = 0
+
+    def reset(self, memory: int, parity: int, field: int, deadline_ns: int) -> None:
+        """Make this port what ``host.port(memory, parity, field, deadline_ns, overrun)`` would.
+
+        The same host, overrun mode and event list; every count, cache and
+        time of the field before is dropped, and the port starts at the
+        clock's time now.  Cheaper than a new port for a caller that analyses
+        field after field (:func:`vme_sim.replay.replay`) and keeps no port.
+
+        Raises
+        ------
+        ValueError
+            For a ``memory`` or ``parity`` other than 0 or 1, or a ``deadline_ns``
+            or ``field`` that is not a whole number.
+        """
+        if not (memory.__class__ is int and parity.__class__ is int and field.__class__ is int
+                and deadline_ns.__class__ is int and 0 <= memory <= 1 and 0 <= parity <= 1):
+            for name, v in (("memory", memory), ("parity", parity)):
+                if v not in (0, 1) or isinstance(v, bool):
+                    raise ValueError(f"{name} must be 0 or 1, got {v!r}")
+            for name, v in (("field", field), ("deadline_ns", deadline_ns)):
+                if isinstance(v, bool) or not isinstance(v, (int, np.integer)):
+                    raise ValueError(f"{name} must be a whole number, got {v!r}")
+            memory, parity, field, deadline_ns = int(memory), int(parity), int(field), \
+                int(deadline_ns)
+        self._begin(memory, parity, field, deadline_ns)
 
     # -- protocol ------------------------------------------------------------------
     @property
@@ -928,24 +964,85 @@ class HostPort:
         now = self._clock.now_ns
         if snap is None or snap[0] != now:     # no snapshot, or taken before other work
             return False
+        if not self._settled(now, snap[1], total, reads):
+            return False
+        self._snap = (now + total, snap[1], snap[2])      # the snapshot still holds then
+        counts = self.counts
+        for op, n in ops.items():
+            if n:
+                counts[op] = counts.get(op, 0) + n
+        return True
+
+    def _settled(self, now: int, data, total: int, reads: int) -> bool:
+        """Charge ``total`` ns of work from ``now`` of which ``reads`` read ``data``, if the
+        verbs would charge it so (:meth:`settle`); the caller adds the counts."""
         if self.reads + reads > self._berr_at:     # one of the reads would time out
             return False
         end = now + total
         if self._abandon and end > self.deadline_ns:
             return False
-        if not (self._c_from <= now and end < self._c_until and self._c_data is snap[1]):
-            if self._stable(now, end) is None or self._c_data is not snap[1]:
+        if not (self._c_from <= now and end < self._c_until and self._c_data is data):
+            if self._stable(now, end) is None or self._c_data is not data:
                 return False
-        self._snap = (end, snap[1], snap[2])      # the snapshot still holds then
         if total:
             self._clock.advance(total)
-        counts = self.counts
-        for op, n in ops.items():
-            if n:
-                counts[op] = counts.get(op, 0) + n
         self.reads += reads
         if self._c_seen > self.field:
             self.torn_reads += reads
+        return True
+
+    def burst(self, work) -> bool:
+        """:meth:`snapshot`, ``work`` on the field's pixels, then :meth:`settle`, in one call.
+
+        Parameters
+        ----------
+        work : callable
+            ``work(pixels) -> (counts, reads)`` or None, where ``pixels`` is the
+            field as a 1-D uint8 array, pixel (row, col) at ``row * FIELD_COLS +
+            col`` (not to be changed); ``counts`` is a sequence whose first
+            ``len(work.ops)`` items are the whole numbers >= 0 of each of
+            ``work.ops`` (a tuple of operation names, the same every call), done
+            one after another from now, and ``reads`` how many of them read a
+            pixel.  None: nothing to charge, the caller does the work otherwise.
+
+        Returns
+        -------
+        bool
+            True when the work was charged, exactly as :meth:`settle` charges
+            it after :meth:`snapshot`; False when the port gives no snapshot now,
+            ``work`` returned None or the port would refuse to settle (then
+            nothing was charged).
+        """
+        cls = self.__class__
+        if self._events is not None or (cls is not HostPort and (
+                cls.snapshot is not HostPort.snapshot or cls.settle is not HostPort.settle)):
+            return False                    # a timeline, or a port that prices reads itself
+        now = self._clock.now_ns
+        st = self._stable(now, now)
+        if st is None:
+            return False
+        data = st[0]
+        if data.flags.c_contiguous:
+            pixels = data.reshape(-1)
+        else:
+            pixels = np.frombuffer(self._bytes(now, now).tobytes(), np.uint8)
+        got = work(pixels)
+        if got is None:
+            return False
+        ops = work.ops
+        known = self._burst_costs
+        if known[0] is not ops:             # a new list of operations: checked once
+            known = self._burst_costs = (ops, tuple(self._cost_of(op) for op in ops))
+        counts, reads = got
+        total = 0
+        for n, c in zip(counts, known[1]):
+            total += n * c
+        if not self._settled(now, data, total, reads):
+            return False
+        mine = self.counts
+        for op, n in zip(ops, counts):
+            if n:
+                mine[op] = mine.get(op, 0) + n
         return True
 
     def charge(self, op: str, count: int = 1) -> None:

@@ -33,6 +33,17 @@ run field by field through the port's verbs, from the same clock time, as
 without a batch.  The times, counts and results are then those of the field
 by field run, exactly (``tests/test_batch.py``).
 
+Bursts.  A program may also offer ``burst(shape)``: its work on one field
+prepared once for the run (for FIR, :meth:`fir.program.FirProgram.burst`), or
+None.  Field by field, the replay then offers each field to one port, made
+once and :meth:`~vme_sim.host.HostPort.reset` for every field, as one
+:meth:`~vme_sim.host.HostPort.burst` (snapshot, the work, settle); where the
+port accepts, the field's result is ``work.result()``, charged exactly as the
+port's verbs would; where it refuses (a read outside the picture, the
+deadline, a memory being written), the program is called on that port as on
+a new one.  The times, counts and results are the same either way
+(``tests/test_replay_burst.py``).
+
 The race deadline (``deadline="race"``, :mod:`vme_sim.rig`).  Then a stored
 field does get overwritten: before field ``k`` is analysed, field ``k + 2``
 (when given) is written too, so that it reaches memory ``k % 2`` line by line
@@ -139,7 +150,12 @@ def _check(fields, costs, overrun, deadline="policy") -> tuple[list, CostTable]:
 
 
 class _FieldByField:
-    """The reference: one Framestore-7, one clock, a port a field."""
+    """The reference: one Framestore-7, one clock, a port a field.
+
+    A program with a ``burst(shape)`` (see :func:`replay`) is first offered each
+    field as one burst on a port made once and reset field after field; where
+    the port refuses it the program is called on that port, as on a new one.
+    """
 
     def __init__(self, program, costs: CostTable, overrun: str, fields,
                  deadline: str = "policy") -> None:
@@ -150,11 +166,15 @@ class _FieldByField:
         self.overrun = overrun
         self.fields = fields
         self.ahead = 2 if deadline == "race" else 0     # fields written before an analysis
+        prepare = getattr(program, "burst", None)
+        self.work = prepare((FIELD_ROWS, FIELD_COLS)) if callable(prepare) else None
+        self.port = None if self.work is None else self.host.port(0, 0, -1, 0, overrun)
 
     def write_to(self, k: int) -> None:
         """Write every stored field up to ``k`` not written yet."""
-        for j in range(self.fs.next_field, min(k, len(self.fields) - 1) + 1):
-            self.fs.write(j, self.fields[j])
+        fs = self.fs
+        for j in range(fs.next_field, min(k, len(self.fields) - 1) + 1):
+            fs.write(j, self.fields[j])
 
     def run(self, k: int, not_before_ns: int = 0) -> tuple:
         """Field ``k``: ``(result, start, elapsed, probes, reads, torn, deadline_hit)``."""
@@ -163,7 +183,15 @@ class _FieldByField:
         t0 = field_start_ns(k)
         deadline = t0 + 2 * FIELD_NS
         start = clock.advance_to(max(t0 + FIELD_NS, not_before_ns))
-        port = self.host.port(k & 1, k & 1, k, deadline, self.overrun)
+        port = self.port
+        if port is None:
+            port = self.host.port(k & 1, k & 1, k, deadline, self.overrun)
+        else:
+            port.reset(k & 1, k & 1, k, deadline)
+            if port.burst(self.work):
+                return (self.work.result(), start, clock.now_ns - start,
+                        port.counts.get("probe", 0), port.reads, port.torn_reads,
+                        port.deadline_hit)
         try:
             res = self.program(port, _made(FieldInfo, {
                 "index": k, "parity": k & 1, "memory": k & 1, "start_ns": t0,
@@ -218,12 +246,13 @@ def replay(fields, program, costs: CostTable | None = None, overrun: str = "aban
     if batch and n and callable(getattr(program, "batch", None)):
         work = program.batch(fields)
     if work is None:
-        ref = _FieldByField(program, costs, overrun, fields, deadline)
-        results = []
-        for k in range(n):
-            out = ref.run(k)
-            results.append(out[0])
-            start[k], elapsed[k], probes[k], reads[k], torn[k], hit[k] = out[1:]
+        run = _FieldByField(program, costs, overrun, fields, deadline).run
+        outs = [run(k) for k in range(n)]
+        results = [o[0] for o in outs]
+        if n:
+            start, elapsed, probes, reads, torn = np.array([o[1:6] for o in outs],
+                                                            np.int64).T.copy()
+            hit = np.array([o[6] for o in outs], bool)
         return Replay(results, start, elapsed, probes, reads, torn, hit, batched)
     # each field's analysis time from its counts, in integer ns
     cost = np.zeros(n, np.int64)
