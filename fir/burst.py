@@ -94,7 +94,7 @@ class Layout:
     """
 
     __slots__ = ("names", "first_matrix", "ints", "floats", "points", "markers", "excludes",
-                 "lim_r", "lim_c", "aspect", "width", "matrix_markers", "_work")
+                 "lim_r", "lim_c", "aspect", "width", "matrix_markers", "_work", "_args")
 
     def __init__(self, plan: Plan, ctx: _Ctx, width: int) -> None:
         names = ctx.all_markers
@@ -155,6 +155,9 @@ class Layout:
         out = np.zeros(4 + 2 * k, np.int64)
         self._work = (np.zeros((k, 2)), np.zeros(k, np.int8), out[4:4 + k], out[4 + k:],
                       out[:4], np.zeros(_SCRATCH), np.zeros(64, np.int64), out)
+        # the kernel's arguments that are the same on every field: the layout, the work space
+        self._args = ((width, ints, floats, self.points, self.markers, self.excludes,
+                       self.lim_r, self.lim_c, self.aspect), self._work[:7])
 
     def run(self, field: np.ndarray, h: int, start: int = 0, first_reference=None,
             known: dict | None = None) -> list | None:
@@ -178,10 +181,11 @@ class Layout:
                     cen[j, 1] = c[1]
                     cstate[j] = 3
         fr = first_reference
-        args = (field, h, self.width, self.ints, self.floats, self.points, self.markers,
-                self.excludes, self.lim_r, self.lim_c, self.aspect, start, fr is not None,
-                0.0 if fr is None else float(fr[0]), 0.0 if fr is None else float(fr[1]),
-                cen, cstate, sp, sr, counts, scratch, seg)
+        if fr is None:
+            args = (field, h) + self._args[0] + (start, False, 0.0, 0.0) + self._args[1]
+        else:
+            args = (field, h) + self._args[0] + (start, True, float(fr[0]), float(fr[1])) \
+                + self._args[1]
         # every argument but the field's bytes (read-only or not) and the three whole numbers
         # has one type whatever the plan: the Layout's arrays are made alike
         entry = _ENTRIES.get((field.flags.writeable, h.__class__, self.width.__class__,

@@ -178,9 +178,10 @@ class _FieldByField:
 
     def run(self, k: int, not_before_ns: int = 0) -> tuple:
         """Field ``k``: ``(result, start, elapsed, probes, reads, torn, deadline_hit)``."""
-        self.write_to(k + self.ahead)
+        if self.fs.next_field <= k + self.ahead:
+            self.write_to(k + self.ahead)
         clock = self.clock
-        t0 = field_start_ns(k)
+        t0 = k * FIELD_NS                                  # field_start_ns(k)
         deadline = t0 + 2 * FIELD_NS
         start = clock.advance_to(max(t0 + FIELD_NS, not_before_ns))
         port = self.port
