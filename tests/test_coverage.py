@@ -4,9 +4,9 @@ import numpy as np
 import pytest
 
 from vme_sim import camera as cam
-from vme_sim.camera import Camera, Shutter, Strobe, FrameTransfer
+from vme_sim.camera import AnalogField, Camera, Shutter, Strobe, FrameTransfer
 from vme_sim.coverage import MAX_PIECES, coverage_available
-from vme_sim.digimax import Digimax
+from vme_sim.digimax import Digimax, threshold_lut
 from vme_sim.scene.base import Blobs
 
 pytestmark = pytest.mark.skipif(not coverage_available(),
@@ -110,3 +110,67 @@ def test_stored_fields_are_the_reference_fields(monkeypatch, camera, builtin_sce
             assert np.array_equal(digi.digitise(a), digi.digitise(r))
         assert a.truth == r.truth
         np.testing.assert_allclose(a.levels(), r.levels(), rtol=0, atol=1e-6)
+
+
+def _analog_of(b, i0, i1, w, parity, bg) -> AnalogField:
+    patches, stack = cam._render(b, i0, i1, w, parity, None, bg)
+    return AnalogField(0, parity, bg, tuple(patches), None, {}, stack)
+
+
+@pytest.mark.parametrize("seed", range(40))
+def test_fields_stored_from_the_coverage_are_the_digitised_patches(monkeypatch, seed):
+    """Random objects (some crowded into one merged patch), random tables and backgrounds:
+    the kernel's stored field is the Digimax's field of the patches, byte for byte."""
+    rng = np.random.default_rng(1000 + seed)
+    s = int(rng.integers(1, MAX_PIECES + 1))
+    n = int(rng.integers(1, 9))
+    i0 = np.arange(s, dtype=np.intp)
+    w = rng.uniform(0.05, 1.0, s)
+    b = random_blobs(rng, s + 1, n)
+    if seed % 3 == 0:                            # crowded: overlapping boxes, merged in chains
+        b = Blobs(b.row * 0.1 + 250, b.col * 0.1 + 180, b.diameter, b.tilt_deg,
+                  b.tilt_axis_deg, b.brightness, b.visible, b.names)
+    bg = float(rng.uniform(0, 0.6))
+    parity = seed & 1
+    table = (threshold_lut(int(rng.integers(1, 256))) if seed % 2
+             else rng.integers(0, 256, 256).astype(np.uint8))
+    d = Digimax(lut=table)
+    got = d._background(bg)
+    assert cam._store(b, i0, i0 + 1, w, parity, bg, d.lut, got)
+    assert np.array_equal(got, d.digitise(_analog_of(b, i0, i0 + 1, w, parity, bg)))
+    if EXACT:
+        with monkeypatch.context() as mp:
+            mp.setattr(cam, "coverage_available", lambda: False)
+            ref = d.digitise(_analog_of(b, i0, i0 + 1, w, parity, bg))
+        assert np.array_equal(got, ref)
+
+
+def test_crowded_objects_are_merged_into_one_patch():
+    """The crowded case above does merge: a field where every box overlaps the next."""
+    row = np.array([[250.0, 254.0, 258.0]] * 3)
+    col = np.array([[180.0, 185.0, 190.0]] * 3)
+    ones = np.ones((3, 3))
+    b = Blobs(row, col, ones * 16.0, ones * 0.0, ones * 0.0, ones * 3.0, ones > 0,
+              ("a", "b", "c"))
+    i0 = np.arange(2, dtype=np.intp)
+    patches, _ = cam._render(b, i0, i0 + 1, np.array([0.5, 0.5]), 0, None, 0.1)
+    assert len(patches) == 1
+    d = Digimax()
+    got = d._background(0.1)
+    assert cam._store(b, i0, i0 + 1, np.array([0.5, 0.5]), 0, 0.1, d.lut, got)
+    assert np.array_equal(got, d.digitise(_analog_of(b, i0, i0 + 1, np.array([0.5, 0.5]), 0,
+                                                     0.1)))
+    assert got.any()
+
+
+@pytest.mark.parametrize("camera", [Camera(), Camera(exposure=Strobe(25.0)),
+                                    Camera(exposure=FrameTransfer(), segments=4),
+                                    Camera(jitter_px=0.7), Camera(noise=0.05)])
+def test_capture_is_digitise_of_render(camera, builtin_scene):
+    """Digimax.capture: the field and truth of digitise(render), whichever path serves it."""
+    for d in (Digimax(), Digimax(lut=np.arange(256, dtype=np.uint8)[::-1])):
+        for k in (0, 1, 7, 30):
+            a = camera.render(builtin_scene, k, 3)
+            field, truth = d.capture(camera, builtin_scene, k, 3)
+            assert np.array_equal(field, d.digitise(a))
+            assert truth == a.truth

@@ -62,7 +62,7 @@ from typing import Any, Union
 
 import numpy as np
 
-from .coverage import MAX_PIECES, coverage, coverage_available
+from .coverage import MAX_PIECES, coverage, coverage_available, digitise_coverage
 from .scene.base import Blobs, Scene
 from .video import (FIELD_COLS, FIELD_NS, FIELD_ROWS, FRAME_NS, PIXEL_ASPECT, field_parity,
                     field_start_ns)
@@ -461,6 +461,17 @@ class Camera:
         -------
         AnalogField
         """
+        got = self._exposed(scene, k, seed)
+        return got if got.__class__ is AnalogField else self._analog(got)
+
+    def _exposed(self, scene: Scene, k: int, seed: int):
+        """Field ``k`` up to its objects' patches.
+
+        Returns the :class:`AnalogField` when it is complete already (no object or piece,
+        sync jitter, noise), else ``(k, parity, background, truth, objects, i0, i1, w)``
+        for :meth:`_analog` (or for the Digimax to store straight from the coverage,
+        :meth:`vme_sim.digimax.Digimax.capture`).
+        """
         if isinstance(k, bool) or not isinstance(k, (int, np.integer)) or k < 0:
             raise ValueError(f"k must be a field index >= 0, got {k!r}")
         k = int(k)
@@ -481,12 +492,21 @@ class Camera:
         objs = _concat(mk, ex) if ex.shape[1] else mk
         if not objs.shape[1] or not len(i0):
             return AnalogField(k, p, bg, (), full, truth)
+        if jitter is None and full is None:
+            return (k, p, bg, truth, objs, i0, i1, w)
         patches, stack = _render(objs, i0, i1, w, p, jitter, bg)
         if full is not None:
             for r0, c0, lev in patches:
                 h, wd = lev.shape
                 full[r0:r0 + h, c0:c0 + wd] += lev - bg
             return AnalogField(k, p, bg, (), full, truth)
+        return AnalogField(k, p, bg, tuple(patches), None, truth, stack)
+
+    @staticmethod
+    def _analog(got: tuple) -> AnalogField:
+        """The :class:`AnalogField` of :meth:`_exposed`'s objects."""
+        k, p, bg, truth, objs, i0, i1, w = got
+        patches, stack = _render(objs, i0, i1, w, p, None, bg)
         return AnalogField(k, p, bg, tuple(patches), None, truth, stack)
 
 
@@ -582,29 +602,10 @@ def _render(b: Blobs, i0, i1, w, parity: int, jitter, background: float) -> tupl
     coordinates along and across the displacement ``d``), clipped to [0, 1].
     Shape and brightness are those of the middle sample instant.
     """
-    row, col = b.row, b.col
-    vis = b.visible
-    allvis = bool(vis.all())
-    mid = row.shape[0] // 2
-    if allvis:
-        sv = None
-        sel = None
-    else:
-        vis = np.asarray(vis, bool)
-        sv = (vis[i0] & vis[i1]).T                                       # (n, s)
-        keep = sv.any(axis=1)
-        if not keep.any():
-            return [], None
-        sel = None if keep.all() else np.flatnonzero(keep)
-        if sel is not None:
-            row, col, vis, sv = row[:, sel], col[:, sel], vis[:, sel], sv[sel]
-    diam = b.diameter[mid]
-    bright = b.brightness[mid]
-    tilt = b.tilt_deg[mid]
-    axis = b.tilt_axis_deg[mid]
-    if sel is not None:
-        diam, bright, tilt, axis = diam[sel], bright[sel], tilt[sel], axis[sel]
-    tilted, l00, l11, l10, ext_r, ext_c = _shape(diam, tilt, axis)
+    obj = _objects(b, i0, i1)
+    if obj is None:
+        return [], None
+    row, col, vis, allvis, sv, bright, tilted, l00, l11, l10, ext_r, ext_c = obj
     if jitter is None and 1 <= len(i0) <= MAX_PIECES and coverage_available():
         fr0, fc0, fr1, fc1, cov = coverage(
             row, col, np.asarray(vis, bool), i0, i1, w, bright, l00, l11, l10, ext_r, ext_c,
@@ -641,6 +642,57 @@ def _render(b: Blobs, i0, i1, w, parity: int, jitter, background: float) -> tupl
     cov += background
     return out, (cov, tuple(places), tuple(merged))
 
+
+def _objects(b: Blobs, i0, i1) -> tuple | None:
+    """The objects of ``b`` that are visible over some piece, ready for the coverage.
+
+    Returns ``(row, col, vis, allvis, sv, bright, tilted, l00, l11, l10, ext_r, ext_c)``
+    (``sv`` (n, s) where each object is visible over each piece, None when all are always
+    visible; the shapes of :func:`_shape`), or None when no object is visible over a piece.
+    """
+    row, col = b.row, b.col
+    vis = b.visible
+    allvis = bool(vis.all())
+    mid = row.shape[0] // 2
+    if allvis:
+        sv = None
+        sel = None
+    else:
+        vis = np.asarray(vis, bool)
+        sv = (vis[i0] & vis[i1]).T                                       # (n, s)
+        keep = sv.any(axis=1)
+        if not keep.any():
+            return None
+        sel = None if keep.all() else np.flatnonzero(keep)
+        if sel is not None:
+            row, col, vis, sv = row[:, sel], col[:, sel], vis[:, sel], sv[sel]
+    diam = b.diameter[mid]
+    bright = b.brightness[mid]
+    tilt = b.tilt_deg[mid]
+    axis = b.tilt_axis_deg[mid]
+    if sel is not None:
+        diam, bright, tilt, axis = diam[sel], bright[sel], tilt[sel], axis[sel]
+    tilted, l00, l11, l10, ext_r, ext_c = _shape(diam, tilt, axis)
+    return row, col, vis, allvis, sv, bright, tilted, l00, l11, l10, ext_r, ext_c
+
+
+def _store(b: Blobs, i0, i1, w, parity: int, background: float, lut: np.ndarray,
+           out: np.ndarray) -> bool:
+    """Write the stored values of the objects' patches into the field ``out``, if compiled.
+
+    The same bytes as ``lut[adc(level)]`` of :func:`_render`'s patches (no jitter), written
+    by :func:`vme_sim.coverage.digitise_coverage` straight from the coverage; ``out``
+    holds the background's stored value elsewhere.  Returns False, with nothing written,
+    where the compiled coverage does not serve these pieces (then the caller renders).
+    """
+    if not (1 <= len(i0) <= MAX_PIECES and coverage_available()):
+        return False
+    obj = _objects(b, i0, i1)
+    if obj is not None:
+        row, col, vis, _, _, bright, _, l00, l11, l10, ext_r, ext_c = obj
+        digitise_coverage(row, col, vis, i0, i1, w, bright, l00, l11, l10, ext_r, ext_c,
+                          parity, background, lut, out)
+    return True
 
 def _cover_numpy(row, col, vis, allvis: bool, sv, i0, i1, w, bright, tilted: bool, l00, l11,
                  l10, ext_r, ext_c, parity: int, jitter):

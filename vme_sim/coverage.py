@@ -40,10 +40,11 @@ import os
 
 import numpy as np
 
+from .framestore import field_image
 from .jit import compile_cached
 from .video import FIELD_COLS, FIELD_ROWS
 
-__all__ = ["coverage", "coverage_available", "prepare", "MAX_PIECES"]
+__all__ = ["coverage", "coverage_available", "digitise_coverage", "prepare", "MAX_PIECES"]
 
 try:                                    # the optional fast path: pip install 'fir-rig[fast]'
     import numba as _numba
@@ -211,7 +212,92 @@ def _coverage(rows, cols, vis, ii, par, tilted, parity):
                        H, W)
 
 
+def _adc_lut(level, lut):
+    """The Digimax's value of a float32 level: ``lut[clip(floor(level*255 + 0.5), 0, 255)]``,
+    the arithmetic in float64 as :func:`vme_sim.digimax.adc` does it."""
+    x = np.float64(level) * 255.0 + 0.5
+    if x > 255.0:
+        x = 255.0
+    if x < 0.0:
+        x = 0.0
+    return lut[int(x)]
+
+
+def _digitised(rows, cols, vis, ii, par, tilted, parity, bg32, lut, out):
+    """Write the stored values of the objects' patches into the field ``out``, in place.
+
+    The arguments up to ``parity`` are :func:`_coverage`'s.  Each object's coverage
+    plus the background ``bg32`` (float32) is converted as the Digimax converts the
+    camera's patches: objects whose boxes overlap are merged exactly as
+    :func:`vme_sim.camera._merge` merges them (a pixel's level the float32 sum of its
+    members' coverage in the merged order, then the background); every box is written
+    through ``lut``.  ``out`` already holds the background's stored value elsewhere.
+    Returns the number of patches written.
+    """
+    n = rows.shape[1]
+    box, cov = _coverage(rows, cols, vis, ii, par, tilted, parity)
+    if cov.shape[0] == 0:
+        return 0
+    # the non-empty boxes in order, then merged as camera._merge does
+    gbox = np.empty((n, 4), np.int64)
+    gmem = np.empty((n, n), np.int64)
+    gcnt = np.zeros(n, np.int64)
+    g = 0
+    for j in range(n):
+        if box[j, 2] > box[j, 0] and box[j, 3] > box[j, 1]:
+            for e in range(4):
+                gbox[g, e] = box[j, e]
+            gmem[g, 0] = j
+            gcnt[g] = 1
+            g += 1
+    i = 0
+    while i < g:
+        merged = False
+        for j in range(i + 1, g):
+            if (gbox[i, 0] < gbox[j, 2] and gbox[j, 0] < gbox[i, 2]
+                    and gbox[i, 1] < gbox[j, 3] and gbox[j, 1] < gbox[i, 3]):
+                gbox[i, 0] = min(gbox[i, 0], gbox[j, 0])
+                gbox[i, 1] = min(gbox[i, 1], gbox[j, 1])
+                gbox[i, 2] = max(gbox[i, 2], gbox[j, 2])
+                gbox[i, 3] = max(gbox[i, 3], gbox[j, 3])
+                for e in range(gcnt[j]):
+                    gmem[i, gcnt[i] + e] = gmem[j, e]
+                gcnt[i] += gcnt[j]
+                for x in range(j, g - 1):          # delete group j
+                    for e in range(4):
+                        gbox[x, e] = gbox[x + 1, e]
+                    for e in range(gcnt[x + 1]):
+                        gmem[x, e] = gmem[x + 1, e]
+                    gcnt[x] = gcnt[x + 1]
+                g -= 1
+                merged = True
+                break
+        if merged:
+            i = 0
+        else:
+            i += 1
+    for x in range(g):
+        a0 = gbox[x, 0]
+        b0 = gbox[x, 1]
+        if gcnt[x] == 1:
+            j = gmem[x, 0]
+            for r in range(gbox[x, 2] - a0):
+                for c in range(gbox[x, 3] - b0):
+                    out[a0 + r, b0 + c] = _adc_lut(cov[j, r, c] + bg32, lut)
+            continue
+        for r in range(a0, gbox[x, 2]):
+            for c in range(b0, gbox[x, 3]):
+                lev = np.float32(0.0)
+                for e in range(gcnt[x]):
+                    j = gmem[x, e]
+                    if box[j, 0] <= r < box[j, 2] and box[j, 1] <= c < box[j, 3]:
+                        lev = lev + cov[j, r - box[j, 0], c - box[j, 1]]
+                out[r, c] = _adc_lut(lev + bg32, lut)
+    return g
+
+
 _KERNEL = None
+_DIGITISED = None
 
 
 def _kernel():
@@ -219,7 +305,8 @@ def _kernel():
     global _KERNEL
     if _KERNEL is None:
         # the kernel sees the compiled functions it calls through the module's globals
-        compile_cached(_numba, globals(), ("_boxes", "_cover", "_coverage"), _warm_up)
+        compile_cached(_numba, globals(),
+                       ("_boxes", "_cover", "_coverage", "_adc_lut", "_digitised"), _warm_up)
         _KERNEL = globals()["_coverage"]
     return _KERNEL
 
@@ -227,8 +314,12 @@ def _kernel():
 def _warm_up() -> None:
     """Compile (or load) the kernel for the argument types it is always given."""
     rows = np.array([[10.0], [12.0], [14.0]])
-    _coverage(rows, rows + 5.0, np.ones((3, 1), bool), np.array([0, 1, 1, 2], np.intp),
-              np.array([0.5, 0.5, 3.0, 0.1, 0.15, 0.0, 5.0, 7.0]), False, 0)
+    args = (rows, rows + 5.0, np.ones((3, 1), bool), np.array([0, 1, 1, 2], np.intp),
+            np.array([0.5, 0.5, 3.0, 0.1, 0.15, 0.0, 5.0, 7.0]), False, 0)
+    _coverage(*args)
+    lut = np.zeros(256, np.uint8)
+    lut.setflags(write=False)
+    _digitised(*args, np.float32(0.0), lut, field_image())
 
 
 def prepare() -> None:
@@ -275,10 +366,57 @@ def coverage(rows: np.ndarray, cols: np.ndarray, vis: np.ndarray, i0: np.ndarray
         Object ``j``'s coverage over its box in ``cov[j, :fr1-fr0, :fc1-fc0]``, 0
         elsewhere; None when every box is empty.
     """
-    par = np.concatenate((w, bright, l00, l11, l00 if l10 is None else l10, ext_r, ext_c))
-    box, cov = _kernel()(np.array(rows, np.float64, order="C"),
-                         np.array(cols, np.float64, order="C"), np.array(vis, bool, order="C"),
-                         np.concatenate((i0, i1)).astype(np.intp, copy=False), par,
-                         l10 is not None, parity)
+    box, cov = _kernel()(*_arguments(rows, cols, vis, i0, i1, w, bright, l00, l11, l10, ext_r,
+                                     ext_c, parity))
     fr0, fc0, fr1, fc1 = box.T.tolist()
     return fr0, fc0, fr1, fc1, cov if cov.shape[0] else None
+
+
+def digitise_coverage(rows: np.ndarray, cols: np.ndarray, vis: np.ndarray, i0: np.ndarray,
+                      i1: np.ndarray, w: np.ndarray, bright: np.ndarray, l00: np.ndarray,
+                      l11: np.ndarray, l10: np.ndarray | None, ext_r, ext_c, parity: int,
+                      background: float, lut: np.ndarray, out: np.ndarray) -> int:
+    """Write the stored values of the objects' patches into a field, straight from the coverage.
+
+    The same bytes as the Digimax's conversion (``lut[adc(level)]``) of the patches
+    that :func:`vme_sim.camera._render` makes from :func:`coverage` with the same
+    arguments: each object's level its coverage plus ``background`` in float32,
+    overlapping boxes merged in the same order and summed in the same order.
+
+    Parameters
+    ----------
+    rows, cols, vis, i0, i1, w, bright, l00, l11, l10, ext_r, ext_c, parity
+        As for :func:`coverage`.
+    background : float
+        The background level (added in float32, as the camera adds it to its patches).
+    lut : ndarray of uint8, shape (256,), read-only
+        The Digimax's table.
+    out : ndarray of uint8, shape (FIELD_ROWS, FIELD_COLS), C order
+        The field, holding the background's stored value outside the patches; written in place.
+
+    Returns
+    -------
+    int
+        Patches written (disjoint boxes after the merge).
+    """
+    return _digitised_kernel()(*_arguments(rows, cols, vis, i0, i1, w, bright, l00, l11, l10,
+                                           ext_r, ext_c, parity),
+                               np.float32(background), lut, out)
+
+
+def _digitised_kernel():
+    """The compiled :func:`_digitised` (compiled with the coverage kernel)."""
+    global _DIGITISED
+    if _DIGITISED is None:
+        _kernel()
+        _DIGITISED = globals()["_digitised"]
+    return _DIGITISED
+
+
+def _arguments(rows, cols, vis, i0, i1, w, bright, l00, l11, l10, ext_r, ext_c, parity) -> tuple:
+    """The kernels' arguments, one type each (see :func:`_coverage`)."""
+    par = np.concatenate((w, bright, l00, l11, l00 if l10 is None else l10, ext_r, ext_c))
+    # fresh, writable C arrays: a read-only or strided one would be another type to compile
+    return (np.array(rows, np.float64, order="C"), np.array(cols, np.float64, order="C"),
+            np.array(vis, bool, order="C"), np.concatenate((i0, i1)).astype(np.intp, copy=False),
+            par, l10 is not None, parity)

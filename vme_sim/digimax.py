@@ -24,7 +24,7 @@ from typing import Any
 
 import numpy as np
 
-from .camera import AnalogField
+from .camera import AnalogField, Camera, _store
 from .framestore import field_image
 from .video import FIELD_COLS, FIELD_ROWS
 from .files import read_npy
@@ -236,6 +236,46 @@ class Digimax:
             return self._lut[adc(level)]
         return np.greater_equal(level, least).view(np.uint8) * np.uint8(255)
 
+    def capture(self, camera: Camera, scene, k: int, seed: int = 0) -> tuple[np.ndarray, dict]:
+        """Field ``k`` of ``scene`` filmed by ``camera`` and stored, and the camera's truth.
+
+        The same field and truth as ``digitise(camera.render(scene, k, seed))`` and that
+        field's ``truth``.  Where the camera's compiled coverage serves the field (no
+        jitter, no noise, one to three pieces, ``camera.render`` not overridden), the
+        stored values are written straight from the coverage, without the analogue
+        patches (:func:`vme_sim.coverage.digitise_coverage`).
+
+        Returns
+        -------
+        field : ndarray of uint8, shape (FIELD_ROWS, FIELD_COLS)
+            A :func:`vme_sim.framestore.field_image`.
+        truth : dict
+            As :attr:`vme_sim.camera.AnalogField.truth`.
+        """
+        if type(camera).render is not Camera.render:     # a camera that films its own way
+            a = camera.render(scene, k, seed)
+            return self.digitise(a), a.truth
+        got = camera._exposed(scene, k, seed)
+        if got.__class__ is not AnalogField:
+            _, p, bg, truth, objs, i0, i1, w = got
+            out = self._background(bg)
+            if _store(objs, i0, i1, w, p, bg, self._lut, out):
+                return out, truth
+            got = camera._analog(got)
+        return self.digitise(got), got.truth
+
+    def _background(self, bg: float) -> np.ndarray:
+        """A new field image holding the stored value of the background level ``bg``."""
+        value = self._bg_value.get(bg)
+        if value is None:
+            value = self._lut[adc(bg)]
+            if len(self._bg_value) < 64:
+                self._bg_value[bg] = value
+        out = field_image()
+        if value:
+            out.fill(value)
+        return out
+
     def digitise(self, analog: AnalogField) -> np.ndarray:
         """The stored field: uint8 array of shape (FIELD_ROWS, FIELD_COLS).
 
@@ -246,15 +286,7 @@ class Digimax:
             out = field_image()
             out[...] = self._apply(np.asarray(analog.full))
             return out
-        bg = analog.background
-        value = self._bg_value.get(bg)
-        if value is None:
-            value = self._lut[adc(bg)]
-            if len(self._bg_value) < 64:
-                self._bg_value[bg] = value
-        out = field_image()
-        if value:
-            out.fill(value)
+        out = self._background(analog.background)
         patches = analog.patches
         if analog.stack is not None:
             levels, places, patches = analog.stack

@@ -457,7 +457,7 @@ class Rig:
 
     def render(self, k: int):
         """Field ``k`` as stored: uint8 array (FIELD_ROWS, FIELD_COLS)."""
-        return self.digimax.digitise(self.camera.render(self.scene, k, self.seed))
+        return self.digimax.capture(self.camera, self.scene, k, self.seed)[0]
 
     def header(self, program: Any, fields: int) -> dict[str, Any]:
         """The log header of a run of ``program`` over ``fields`` fields (no wall-clock time)."""
@@ -531,10 +531,9 @@ class Rig:
         def source(k: int):
             arrival = faults.arrival(k) if faults.any else "ok"
             if arrival == "ok":
-                a = camera.render(scene, k, seed)
+                data, truth = digitiser().capture(camera, scene, k, seed)
                 if k < fields:
-                    truths[k] = a.truth
-                data = digitiser().digitise(a)
+                    truths[k] = truth
             elif arrival == "black":         # the sync came, the picture did not
                 data = field_image()
                 data.fill(int(digitiser().convert(0.0)))
