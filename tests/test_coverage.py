@@ -136,7 +136,7 @@ def test_fields_stored_from_the_coverage_are_the_digitised_patches(monkeypatch, 
              else rng.integers(0, 256, 256).astype(np.uint8))
     d = Digimax(lut=table)
     got = d._background(bg)
-    assert cam._store(b, i0, i0 + 1, w, parity, bg, d.lut, got)
+    assert cam._store(b, i0, i0 + 1, w, parity, bg, d.lut, d._least32, got)
     assert np.array_equal(got, d.digitise(_analog_of(b, i0, i0 + 1, w, parity, bg)))
     if EXACT:
         with monkeypatch.context() as mp:
@@ -157,7 +157,7 @@ def test_crowded_objects_are_merged_into_one_patch():
     assert len(patches) == 1
     d = Digimax()
     got = d._background(0.1)
-    assert cam._store(b, i0, i0 + 1, np.array([0.5, 0.5]), 0, 0.1, d.lut, got)
+    assert cam._store(b, i0, i0 + 1, np.array([0.5, 0.5]), 0, 0.1, d.lut, d._least32, got)
     assert np.array_equal(got, d.digitise(_analog_of(b, i0, i0 + 1, np.array([0.5, 0.5]), 0,
                                                      0.1)))
     assert got.any()

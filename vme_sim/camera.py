@@ -676,12 +676,13 @@ def _objects(b: Blobs, i0, i1) -> tuple | None:
     return row, col, vis, allvis, sv, bright, tilted, l00, l11, l10, ext_r, ext_c
 
 
-def _store(b: Blobs, i0, i1, w, parity: int, background: float, lut: np.ndarray,
+def _store(b: Blobs, i0, i1, w, parity: int, background: float, lut: np.ndarray, least,
            out: np.ndarray) -> bool:
     """Write the stored values of the objects' patches into the field ``out``, if compiled.
 
     The same bytes as ``lut[adc(level)]`` of :func:`_render`'s patches (no jitter), written
-    by :func:`vme_sim.coverage.digitise_coverage` straight from the coverage; ``out``
+    by :func:`vme_sim.coverage.digitise_coverage` straight from the coverage (``least``: the
+    least white float32 level of a two-level table, else NaN); ``out``
     holds the background's stored value elsewhere.  Returns False, with nothing written,
     where the compiled coverage does not serve these pieces (then the caller renders).
     """
@@ -691,7 +692,7 @@ def _store(b: Blobs, i0, i1, w, parity: int, background: float, lut: np.ndarray,
     if obj is not None:
         row, col, vis, _, _, bright, _, l00, l11, l10, ext_r, ext_c = obj
         digitise_coverage(row, col, vis, i0, i1, w, bright, l00, l11, l10, ext_r, ext_c,
-                          parity, background, lut, out)
+                          parity, background, lut, least, out)
     return True
 
 def _cover_numpy(row, col, vis, allvis: bool, sv, i0, i1, w, bright, tilted: bool, l00, l11,

@@ -5,12 +5,19 @@ its box, the part of each straight piece of the exposure during which the
 pixel lies inside the moving ellipse, and sums the pieces weighted by their
 length and the object's brightness.  Its reference is numpy: a few large
 float32 arrays, one per step, of shape (objects, pieces, rows, pixels) padded
-to the largest box.  :func:`coverage` here does the same arithmetic pixel by
-pixel in one compiled loop (numba), each object over its own box only and
-with no temporaries: every operation is the reference's, in the same
-precision and the same order (float64 for positions and the pieces' start
-and direction, float32 from the pixel's offset on; IEEE arithmetic, no
-``fastmath``, so no operation is fused or reordered).
+to the largest box.  :func:`coverage` here does the same arithmetic in one
+compiled loop (numba), each object over its own box only, a row of pixels at
+a time (one piece after the other along the row, so the compiler can do
+several pixels in one vector instruction): every operation on every pixel is
+the reference's, in the same precision and the same order (float64 for
+positions and the pieces' start and direction, float32 from the pixel's
+offset on; IEEE arithmetic, no ``fastmath``, so no operation is fused or
+reordered, and a vector lane rounds as a scalar would).
+
+:func:`digitise_coverage` goes one step further for the rig: it merges the
+boxes that overlap as the camera merges its patches and writes the Digimax's
+stored values straight into the field, the same bytes as digitising the
+camera's patches, without making them.
 
 The reference sums the pieces with ``np.matmul`` on float32 arrays, which is
 BLAS's business: on this project's machines it adds the products one after
@@ -99,19 +106,13 @@ def _boxes(rows, cols, vis, ext_r, ext_c, parity, jmax, box):
         box[j, 3] = c1 if c1 < FIELD_COLS else FIELD_COLS
 
 
-def _cover(rows, cols, vis, i0, i1, w, bright, l00, l11, l10, tilted, parity, box, H, W):
-    """The coverage ``(n, H, W)`` float32 of each object over its own box, 0 outside it."""
-    m, n = rows.shape
+def _constants(rows, cols, vis, i0, i1, w, bright, l00, l11, l10, tilted, k):
+    """Each piece's constants of each object, ``k`` (6, n, s): the start ``u0``, ``v0``
+    (float64) and, as float32, the direction over the length ``eu``, ``ev``, the inverse
+    squared length ``inv`` and the weight ``wt`` (the piece's length times the object's
+    brightness, 0 where the object is hidden at either end)."""
+    n = rows.shape[1]
     s = i0.shape[0]
-    out = np.zeros((n, H, W), np.float32)
-    u0 = np.empty(s)
-    v0 = np.empty(s)
-    eu = np.empty(s, np.float32)
-    ev = np.empty(s, np.float32)
-    inv32 = np.empty(s, np.float32)
-    wt = np.empty(s, np.float32)
-    zero = np.float32(0.0)
-    one = np.float32(1.0)
     for j in range(n):
         p00 = l00[j]
         p11 = l11[j]
@@ -123,61 +124,92 @@ def _cover(rows, cols, vis, i0, i1, w, bright, l00, l11, l10, tilted, parity, bo
             dc = cols[i1[q], j] - ca
             du = p00 * dr
             dv = p11 * dc
-            u0[q] = p00 * ra
+            k[0, j, q] = p00 * ra
             if tilted:
-                v0[q] = p11 * ca + p10 * ra
+                k[1, j, q] = p11 * ca + p10 * ra
                 dv = dv + p10 * dr
             else:
-                v0[q] = p11 * ca
+                k[1, j, q] = p11 * ca
             dd = du * du + dv * dv
             if dd < _EPS_D2:
                 du = 1e-9
                 dv = 0.0
                 dd = 1e-18
             inv = 1.0 / dd
-            eu[q] = np.float32(du * inv)
-            ev[q] = np.float32(dv * inv)
-            inv32[q] = np.float32(inv)
+            k[2, j, q] = np.float32(du * inv)
+            k[3, j, q] = np.float32(dv * inv)
+            k[4, j, q] = np.float32(inv)
             piece = w[q] * bright[j]
             if not (vis[i0[q], j] and vis[i1[q], j]):
                 piece = piece * 0.0
-            wt[q] = np.float32(piece)
-        r0 = box[j, 0]
-        c0 = box[j, 1]
-        for r in range(box[j, 2] - r0):
-            y = (r0 + r) * 2.0 + parity            # the frame row, a whole number
-            u = p00 * y
-            for c in range(box[j, 3] - c0):
-                x = np.float64(c0 + c)
-                if tilted:
-                    v = p11 * x + p10 * y
-                else:
-                    v = p11 * x
-                acc = zero
-                for q in range(s):
-                    U = np.float32(u - u0[q])
-                    V = np.float32(v - v0[q])
-                    perp = U * ev[q] - V * eu[q]
-                    along = U * eu[q] + V * ev[q]
-                    h = inv32[q] - perp * perp
-                    if not h >= zero:
-                        h = zero
-                    h = np.sqrt(h)
-                    hi = along + h
-                    lo = along - h
-                    if not hi <= one:
-                        hi = one
-                    if not lo >= zero:
-                        lo = zero
-                    d = hi - lo
-                    if not d >= zero:
-                        d = zero
-                    if q == 0:
-                        acc = wt[q] * d
-                    else:
-                        acc = acc + wt[q] * d
-                out[j, r, c] = acc
-    return out
+            k[5, j, q] = np.float32(piece)
+
+
+def _cover_row(k, j, s, p00, p11, p10, tilted, r, parity, c0, nc, xs, vv, acc):
+    """Object ``j``'s coverage (float32) at field row ``r``, pixels ``c0 .. c0+nc-1``, into
+    ``acc[:nc]``: the pieces summed in order, ``(w0*d0 + w1*d1) + w2*d2``.
+
+    For each pixel and piece the arithmetic of the numpy reference: the pixel in the unit
+    circle's units (float64), its offset from the piece's start as float32, then
+    ``perp`` and ``along`` the piece, the chord ``sqrt(inv - perp^2)`` and the covered
+    part of the piece, clipped, in float32.  What does not depend on the pixel is
+    computed once for the row (the same operations on the same values).
+    """
+    y = r * 2.0 + parity                       # the frame row, a whole number
+    u = p00 * y
+    zero = np.float32(0.0)
+    one = np.float32(1.0)
+    if tilted:
+        p10y = p10 * y
+        for c in range(nc):
+            vv[c] = p11 * xs[c0 + c] + p10y
+    else:
+        for c in range(nc):
+            vv[c] = p11 * xs[c0 + c]
+    for q in range(s):
+        U = np.float32(u - k[0, j, q])
+        v0 = k[1, j, q]
+        eu = np.float32(k[2, j, q])
+        ev = np.float32(k[3, j, q])
+        inv = np.float32(k[4, j, q])
+        wt = np.float32(k[5, j, q])
+        Uev = U * ev
+        Ueu = U * eu
+        for c in range(nc):
+            V = np.float32(vv[c] - v0)
+            perp = Uev - V * eu
+            along = Ueu + V * ev
+            h = inv - perp * perp
+            h = h if h >= zero else zero
+            h = np.sqrt(h)
+            hi = along + h
+            lo = along - h
+            hi = hi if hi <= one else one
+            lo = lo if lo >= zero else zero
+            d = hi - lo
+            d = d if d >= zero else zero
+            if q == 0:
+                acc[c] = wt * d
+            else:
+                acc[c] = acc[c] + wt * d
+
+
+def _row_buffers():
+    """The pixels' columns as float64 (whole numbers) and two rows of scratch."""
+    xs = np.arange(FIELD_COLS + 1).astype(np.float64)
+    return xs, np.empty(FIELD_COLS + 1), np.empty(FIELD_COLS + 1, np.float32)
+
+
+def _unpack(rows, cols, vis, ii, par, parity):
+    """The pieces, the objects' parameters and boxes out of :func:`_coverage`'s arguments."""
+    n = rows.shape[1]
+    s = ii.shape[0] // 2
+    i0 = ii[:s]
+    i1 = ii[s:]
+    box = np.empty((n, 4), np.int64)
+    _boxes(rows, cols, vis, par[s + 4 * n:s + 5 * n], par[s + 5 * n:s + 6 * n], parity, 0.0,
+           box)
+    return n, s, i0, i1, box
 
 
 def _coverage(rows, cols, vis, ii, par, tilted, parity):
@@ -185,20 +217,10 @@ def _coverage(rows, cols, vis, ii, par, tilted, parity):
 
     ``ii`` holds ``i0`` then ``i1``; ``par`` holds ``w`` (s), then ``bright``, ``l00``,
     ``l11``, ``l10``, ``ext_r`` and ``ext_c`` (n each): one type of each argument, so
-    one compiled version serves every scene.
+    one compiled version serves every scene.  Object ``j``'s coverage is in
+    ``cov[j, :h, :w]`` over its own box, 0 elsewhere.
     """
-    n = rows.shape[1]
-    s = ii.shape[0] // 2
-    i0 = ii[:s]
-    i1 = ii[s:]
-    w = par[:s]
-    bright = par[s:s + n]
-    l00 = par[s + n:s + 2 * n]
-    l11 = par[s + 2 * n:s + 3 * n]
-    l10 = par[s + 3 * n:s + 4 * n]
-    box = np.empty((n, 4), np.int64)
-    _boxes(rows, cols, vis, par[s + 4 * n:s + 5 * n], par[s + 5 * n:s + 6 * n], parity, 0.0,
-           box)
+    n, s, i0, i1, box = _unpack(rows, cols, vis, ii, par, parity)
     H = 0
     W = 0
     for j in range(n):
@@ -208,36 +230,51 @@ def _coverage(rows, cols, vis, ii, par, tilted, parity):
             W = box[j, 3] - box[j, 1]
     if H <= 0 or W <= 0:
         return box, np.zeros((0, 0, 0), np.float32)
-    return box, _cover(rows, cols, vis, i0, i1, w, bright, l00, l11, l10, tilted, parity, box,
-                       H, W)
+    k = np.empty((6, n, s))
+    _constants(rows, cols, vis, i0, i1, par[:s], par[s:s + n], par[s + n:s + 2 * n],
+               par[s + 2 * n:s + 3 * n], par[s + 3 * n:s + 4 * n], tilted, k)
+    xs, vv, acc = _row_buffers()
+    out = np.zeros((n, H, W), np.float32)
+    for j in range(n):
+        nc = box[j, 3] - box[j, 1]
+        for r in range(box[j, 2] - box[j, 0]):
+            _cover_row(k, j, s, par[s + n + j], par[s + 2 * n + j], par[s + 3 * n + j], tilted,
+                       box[j, 0] + r, parity, box[j, 1], nc, xs, vv, acc)
+            for c in range(nc):
+                out[j, r, c] = acc[c]
+    return box, out
 
 
-def _adc_lut(level, lut):
-    """The Digimax's value of a float32 level: ``lut[clip(floor(level*255 + 0.5), 0, 255)]``,
-    the arithmetic in float64 as :func:`vme_sim.digimax.adc` does it."""
-    x = np.float64(level) * 255.0 + 0.5
-    if x > 255.0:
-        x = 255.0
-    if x < 0.0:
-        x = 0.0
-    return lut[int(x)]
+def _store_row(acc, nc, bg32, least, lut, out, r, c0):
+    """Stored values of the levels ``acc[:nc] + bg32`` (float32) into ``out[r, c0:c0+nc]``.
+
+    ``lut[adc(level)]`` (the ADC's arithmetic in float64, as :func:`vme_sim.digimax.adc`),
+    or, for a two-level table whose least white level (float32) is ``least``, the
+    comparison ``level >= least`` the Digimax makes instead (the same values).
+    """
+    if least == least:                         # a two-level table
+        for c in range(nc):
+            out[r, c0 + c] = 255 if acc[c] + bg32 >= least else 0
+    else:
+        for c in range(nc):
+            x = np.float64(acc[c] + bg32) * 255.0 + 0.5
+            x = x if x <= 255.0 else 255.0
+            x = x if x >= 0.0 else 0.0
+            out[r, c0 + c] = lut[int(x)]
 
 
-def _digitised(rows, cols, vis, ii, par, tilted, parity, bg32, lut, out):
+def _digitised(rows, cols, vis, ii, par, tilted, parity, bg32, least, lut, out):
     """Write the stored values of the objects' patches into the field ``out``, in place.
 
     The arguments up to ``parity`` are :func:`_coverage`'s.  Each object's coverage
     plus the background ``bg32`` (float32) is converted as the Digimax converts the
-    camera's patches: objects whose boxes overlap are merged exactly as
-    :func:`vme_sim.camera._merge` merges them (a pixel's level the float32 sum of its
-    members' coverage in the merged order, then the background); every box is written
-    through ``lut``.  ``out`` already holds the background's stored value elsewhere.
-    Returns the number of patches written.
+    camera's patches (:func:`_store_row`): objects whose boxes overlap are merged
+    exactly as :func:`vme_sim.camera._merge` merges them (a pixel's level the float32
+    sum of its members' coverage in the merged order, then the background).  ``out``
+    already holds the background's stored value elsewhere.  Returns the number of
+    patches written.
     """
-    n = rows.shape[1]
-    box, cov = _coverage(rows, cols, vis, ii, par, tilted, parity)
-    if cov.shape[0] == 0:
-        return 0
+    n, s, i0, i1, box = _unpack(rows, cols, vis, ii, par, parity)
     # the non-empty boxes in order, then merged as camera._merge does
     gbox = np.empty((n, 4), np.int64)
     gmem = np.empty((n, n), np.int64)
@@ -250,6 +287,8 @@ def _digitised(rows, cols, vis, ii, par, tilted, parity, bg32, lut, out):
             gmem[g, 0] = j
             gcnt[g] = 1
             g += 1
+    if g == 0:
+        return 0
     i = 0
     while i < g:
         merged = False
@@ -276,23 +315,35 @@ def _digitised(rows, cols, vis, ii, par, tilted, parity, bg32, lut, out):
             i = 0
         else:
             i += 1
+    k = np.empty((6, n, s))
+    _constants(rows, cols, vis, i0, i1, par[:s], par[s:s + n], par[s + n:s + 2 * n],
+               par[s + 2 * n:s + 3 * n], par[s + 3 * n:s + 4 * n], tilted, k)
+    xs, vv, acc = _row_buffers()
+    lev = np.empty(FIELD_COLS + 1, np.float32)
     for x in range(g):
         a0 = gbox[x, 0]
         b0 = gbox[x, 1]
-        if gcnt[x] == 1:
-            j = gmem[x, 0]
-            for r in range(gbox[x, 2] - a0):
-                for c in range(gbox[x, 3] - b0):
-                    out[a0 + r, b0 + c] = _adc_lut(cov[j, r, c] + bg32, lut)
-            continue
+        nc = gbox[x, 3] - b0
         for r in range(a0, gbox[x, 2]):
-            for c in range(b0, gbox[x, 3]):
-                lev = np.float32(0.0)
-                for e in range(gcnt[x]):
-                    j = gmem[x, e]
-                    if box[j, 0] <= r < box[j, 2] and box[j, 1] <= c < box[j, 3]:
-                        lev = lev + cov[j, r - box[j, 0], c - box[j, 1]]
-                out[r, c] = _adc_lut(lev + bg32, lut)
+            if gcnt[x] == 1:
+                j = gmem[x, 0]
+                _cover_row(k, j, s, par[s + n + j], par[s + 2 * n + j], par[s + 3 * n + j],
+                           tilted, r, parity, b0, nc, xs, vv, acc)
+                _store_row(acc, nc, bg32, least, lut, out, r, b0)
+                continue
+            for c in range(nc):
+                lev[c] = np.float32(0.0)
+            for e in range(gcnt[x]):
+                j = gmem[x, e]
+                if box[j, 0] <= r < box[j, 2]:
+                    mc = box[j, 3] - box[j, 1]
+                    _cover_row(k, j, s, par[s + n + j], par[s + 2 * n + j],
+                               par[s + 3 * n + j], tilted, r, parity, box[j, 1], mc, xs, vv,
+                               acc)
+                    off = box[j, 1] - b0
+                    for c in range(mc):
+                        lev[off + c] = lev[off + c] + acc[c]
+            _store_row(lev, nc, bg32, least, lut, out, r, b0)
     return g
 
 
@@ -306,7 +357,8 @@ def _kernel():
     if _KERNEL is None:
         # the kernel sees the compiled functions it calls through the module's globals
         compile_cached(_numba, globals(),
-                       ("_boxes", "_cover", "_coverage", "_adc_lut", "_digitised"), _warm_up)
+                       ("_boxes", "_constants", "_cover_row", "_row_buffers", "_unpack", "_coverage",
+                        "_store_row", "_digitised"), _warm_up)
         _KERNEL = globals()["_coverage"]
     return _KERNEL
 
@@ -319,7 +371,8 @@ def _warm_up() -> None:
     _coverage(*args)
     lut = np.zeros(256, np.uint8)
     lut.setflags(write=False)
-    _digitised(*args, np.float32(0.0), lut, field_image())
+    for least in (np.float32(0.5), np.float32(np.nan)):
+        _digitised(*args, np.float32(0.0), least, lut, field_image())
 
 
 def prepare() -> None:
@@ -375,7 +428,7 @@ def coverage(rows: np.ndarray, cols: np.ndarray, vis: np.ndarray, i0: np.ndarray
 def digitise_coverage(rows: np.ndarray, cols: np.ndarray, vis: np.ndarray, i0: np.ndarray,
                       i1: np.ndarray, w: np.ndarray, bright: np.ndarray, l00: np.ndarray,
                       l11: np.ndarray, l10: np.ndarray | None, ext_r, ext_c, parity: int,
-                      background: float, lut: np.ndarray, out: np.ndarray) -> int:
+                      background: float, lut: np.ndarray, least, out: np.ndarray) -> int:
     """Write the stored values of the objects' patches into a field, straight from the coverage.
 
     The same bytes as the Digimax's conversion (``lut[adc(level)]``) of the patches
@@ -391,6 +444,10 @@ def digitise_coverage(rows: np.ndarray, cols: np.ndarray, vis: np.ndarray, i0: n
         The background level (added in float32, as the camera adds it to its patches).
     lut : ndarray of uint8, shape (256,), read-only
         The Digimax's table.
+    least : float32 or NaN
+        For a two-level table (0 below a grey level, 255 from it), the least float32
+        level that reaches 255 (:func:`vme_sim.digimax.white_from`): the levels are then
+        compared with it, as the Digimax does; NaN for any other table.
     out : ndarray of uint8, shape (FIELD_ROWS, FIELD_COLS), C order
         The field, holding the background's stored value outside the patches; written in place.
 
@@ -401,7 +458,7 @@ def digitise_coverage(rows: np.ndarray, cols: np.ndarray, vis: np.ndarray, i0: n
     """
     return _digitised_kernel()(*_arguments(rows, cols, vis, i0, i1, w, bright, l00, l11, l10,
                                            ext_r, ext_c, parity),
-                               np.float32(background), lut, out)
+                               np.float32(background), np.float32(least), lut, out)
 
 
 def _digitised_kernel():
@@ -413,10 +470,44 @@ def _digitised_kernel():
     return _DIGITISED
 
 
+_LAST_SHAPES: tuple = (None,) * 6
+"""The last ``(l00, l10, ext_r, ext_c, packed, l11)`` of read-only shapes: the camera passes the
+same (cached, read-only) ones field after field while the objects' shapes do not change."""
+_LAST_PIECES: tuple = (None, None, None)
+"""The last ``(i0, i1, ii)`` of read-only pieces (a continuous exposure's are cached)."""
+
+
 def _arguments(rows, cols, vis, i0, i1, w, bright, l00, l11, l10, ext_r, ext_c, parity) -> tuple:
     """The kernels' arguments, one type each (see :func:`_coverage`)."""
-    par = np.concatenate((w, bright, l00, l11, l00 if l10 is None else l10, ext_r, ext_c))
-    # fresh, writable C arrays: a read-only or strided one would be another type to compile
-    return (np.array(rows, np.float64, order="C"), np.array(cols, np.float64, order="C"),
-            np.array(vis, bool, order="C"), np.concatenate((i0, i1)).astype(np.intp, copy=False),
-            par, l10 is not None, parity)
+    global _LAST_SHAPES, _LAST_PIECES
+    last = _LAST_SHAPES
+    if (l00 is last[0] and l10 is last[1] and ext_r is last[2] and ext_c is last[3]
+            and l11 is last[5]):
+        packed = last[4]
+    else:
+        packed = np.concatenate((l00, l11, l00 if l10 is None else l10, ext_r, ext_c))
+        if not (l00.flags.writeable or l11.flags.writeable
+                or (l10 is not None and l10.flags.writeable)) and ext_r.__class__ is tuple \
+                and ext_c.__class__ is tuple:
+            _LAST_SHAPES = (l00, l10, ext_r, ext_c, packed, l11)
+    lp = _LAST_PIECES
+    if i0 is lp[0] and i1 is lp[1]:
+        ii = lp[2]
+    else:
+        ii = np.concatenate((i0, i1)).astype(np.intp, copy=False)
+        if not (i0.flags.writeable or i1.flags.writeable):
+            _LAST_PIECES = (i0, i1, ii)
+    return (_fresh(rows, _F8), _fresh(cols, _F8), _fresh(vis, _BOOL), ii,
+            np.concatenate((w, bright, packed)), l10 is not None, parity)
+
+
+_F8 = np.dtype(np.float64)
+_BOOL = np.dtype(bool)
+
+
+def _fresh(a, dtype) -> np.ndarray:
+    """A fresh, writable C-ordered copy of ``a`` in ``dtype`` (a read-only or strided array
+    would be another type for the kernels to compile)."""
+    if a.__class__ is np.ndarray and a.dtype == dtype:
+        return a.copy()
+    return np.array(a, dtype, order="C")

@@ -214,6 +214,7 @@ class Digimax:
             self._white_from = {np.dtype(np.float32): white_from(self._step, np.float32),
                                 np.dtype(np.float64): white_from(self._step, np.float64)}
         self._bg_value: dict = {}
+        self._least32 = self._white_from.get(np.dtype(np.float32), np.float32(np.nan))
 
     @property
     def lut(self) -> np.ndarray:
@@ -259,7 +260,7 @@ class Digimax:
         if got.__class__ is not AnalogField:
             _, p, bg, truth, objs, i0, i1, w = got
             out = self._background(bg)
-            if _store(objs, i0, i1, w, p, bg, self._lut, out):
+            if _store(objs, i0, i1, w, p, bg, self._lut, self._least32, out):
                 return out, truth
             got = camera._analog(got)
         return self.digitise(got), got.truth
