@@ -84,8 +84,7 @@ def field_image() -> np.ndarray:
     The Digimax writes its fields into these, so that the host can read a
     field's bytes as they are (:func:`image_bytes`) instead of copying them.
     """
-    return np.frombuffer(bytearray(FIELD_ROWS * FIELD_COLS), np.uint8).reshape(
-        FIELD_ROWS, FIELD_COLS)
+    return np.ndarray(_SHAPE, _UINT8, bytearray(FIELD_ROWS * FIELD_COLS))
 
 
 def image_bytes(field: np.ndarray) -> bytes | bytearray | None:

@@ -59,9 +59,30 @@ class Blobs:
 
     @classmethod
     def empty(cls, k: int) -> "Blobs":
-        """No objects at ``k`` instants."""
-        z = np.zeros((k, 0))
-        return cls(z, z, z, z, z, z, np.zeros((k, 0), bool), ())
+        """No objects at ``k`` instants (one value for each ``k``: its arrays have no
+        elements, so nothing can change them)."""
+        got = _EMPTY.get(k)
+        if got is None:
+            z = np.zeros((k, 0))
+            got = cls(z, z, z, z, z, z, np.zeros((k, 0), bool), ())
+            if len(_EMPTY) < 64:
+                _EMPTY[k] = got
+        return got
+
+    @classmethod
+    def made(cls, row, col, diameter, tilt_deg, tilt_axis_deg, brightness, visible,
+             names) -> "Blobs":
+        """``Blobs(row, ..., names)``, made without the frozen dataclass's ``__init__``
+        (which sets one field at a time through ``object.__setattr__``): the same value,
+        a few microseconds less for a scene that makes one a field."""
+        obj = object.__new__(cls)
+        obj.__dict__.update(row=row, col=col, diameter=diameter, tilt_deg=tilt_deg,
+                            tilt_axis_deg=tilt_axis_deg, brightness=brightness,
+                            visible=visible, names=names)
+        return obj
+
+
+_EMPTY: dict = {}
 
 
 @runtime_checkable

@@ -453,9 +453,8 @@ class _Player:
 
     def _blobs(self, v: np.ndarray, vis: np.ndarray) -> Blobs:
         n = self.n
-        return Blobs(row=v[:, 0:n], col=v[:, n:2 * n], diameter=v[:, 2 * n:3 * n],
-                     tilt_deg=v[:, 3 * n:4 * n], tilt_axis_deg=v[:, 4 * n:5 * n],
-                     brightness=v[:, 5 * n:6 * n], visible=vis, names=self.names)
+        return Blobs.made(v[:, 0:n], v[:, n:2 * n], v[:, 2 * n:3 * n], v[:, 3 * n:4 * n],
+                          v[:, 4 * n:5 * n], v[:, 5 * n:6 * n], vis, self.names)
 
 
 def _fill(a: np.ndarray, default: float = _OFF_PICTURE) -> np.ndarray:
