@@ -145,7 +145,7 @@ def _constants(rows, cols, vis, i0, i1, w, bright, l00, l11, l10, tilted, k):
             k[5, j, q] = np.float32(piece)
 
 
-def _cover_row(k, j, s, p00, p11, p10, tilted, r, parity, c0, nc, xs, vv, acc):
+def _cover_row(k, j, s, p00, p11, p10, tilted, r, parity, c0, nc, bufs, acc):
     """Object ``j``'s coverage (float32) at field row ``r``, pixels ``c0 .. c0+nc-1``, into
     ``acc[:nc]``: the pieces summed in order, ``(w0*d0 + w1*d1) + w2*d2``.
 
@@ -153,32 +153,43 @@ def _cover_row(k, j, s, p00, p11, p10, tilted, r, parity, c0, nc, xs, vv, acc):
     circle's units (float64), its offset from the piece's start as float32, then
     ``perp`` and ``along`` the piece, the chord ``sqrt(inv - perp^2)`` and the covered
     part of the piece, clipped, in float32.  What does not depend on the pixel is
-    computed once for the row (the same operations on the same values).
+    computed once for the row, and an upright ellipse's offsets across the row once for
+    all its rows (the same operations on the same values).  ``bufs`` is
+    :func:`_row_buffers`.
     """
+    xs, V, key = bufs
     y = r * 2.0 + parity                       # the frame row, a whole number
     u = p00 * y
     zero = np.float32(0.0)
     one = np.float32(1.0)
     if tilted:
         p10y = p10 * y
-        for c in range(nc):
-            vv[c] = p11 * xs[c0 + c] + p10y
-    else:
-        for c in range(nc):
-            vv[c] = p11 * xs[c0 + c]
+        for q in range(s):
+            v0 = k[1, j, q]
+            for c in range(nc):
+                V[q, c] = np.float32((p11 * xs[c0 + c] + p10y) - v0)
+        key[0] = -1
+    elif not (key[0] == j and key[1] == c0 and key[2] == nc):
+        for q in range(s):
+            v0 = k[1, j, q]
+            for c in range(nc):
+                V[q, c] = np.float32(p11 * xs[c0 + c] - v0)
+        key[0] = j
+        key[1] = c0
+        key[2] = nc
     for q in range(s):
         U = np.float32(u - k[0, j, q])
-        v0 = k[1, j, q]
         eu = np.float32(k[2, j, q])
         ev = np.float32(k[3, j, q])
         inv = np.float32(k[4, j, q])
         wt = np.float32(k[5, j, q])
         Uev = U * ev
         Ueu = U * eu
+        Vq = V[q]
         for c in range(nc):
-            V = np.float32(vv[c] - v0)
-            perp = Uev - V * eu
-            along = Ueu + V * ev
+            Vc = Vq[c]
+            perp = Uev - Vc * eu
+            along = Ueu + Vc * ev
             h = inv - perp * perp
             h = h if h >= zero else zero
             h = np.sqrt(h)
@@ -195,9 +206,11 @@ def _cover_row(k, j, s, p00, p11, p10, tilted, r, parity, c0, nc, xs, vv, acc):
 
 
 def _row_buffers():
-    """The pixels' columns as float64 (whole numbers) and two rows of scratch."""
-    xs = np.arange(FIELD_COLS + 1).astype(np.float64)
-    return xs, np.empty(FIELD_COLS + 1), np.empty(FIELD_COLS + 1, np.float32)
+    """The pixels' columns as float64 (whole numbers), the pixels' offsets from each piece's
+    start with what they belong to, and a row of coverage."""
+    return ((np.arange(FIELD_COLS + 1).astype(np.float64),
+             np.empty((MAX_PIECES, FIELD_COLS + 1), np.float32), np.full(3, -1, np.int64)),
+            np.empty(FIELD_COLS + 1, np.float32))
 
 
 def _unpack(rows, cols, vis, ii, par, parity):
@@ -233,13 +246,13 @@ def _coverage(rows, cols, vis, ii, par, tilted, parity):
     k = np.empty((6, n, s))
     _constants(rows, cols, vis, i0, i1, par[:s], par[s:s + n], par[s + n:s + 2 * n],
                par[s + 2 * n:s + 3 * n], par[s + 3 * n:s + 4 * n], tilted, k)
-    xs, vv, acc = _row_buffers()
+    bufs, acc = _row_buffers()
     out = np.zeros((n, H, W), np.float32)
     for j in range(n):
         nc = box[j, 3] - box[j, 1]
         for r in range(box[j, 2] - box[j, 0]):
             _cover_row(k, j, s, par[s + n + j], par[s + 2 * n + j], par[s + 3 * n + j], tilted,
-                       box[j, 0] + r, parity, box[j, 1], nc, xs, vv, acc)
+                       box[j, 0] + r, parity, box[j, 1], nc, bufs, acc)
             for c in range(nc):
                 out[j, r, c] = acc[c]
     return box, out
@@ -318,7 +331,7 @@ def _digitised(rows, cols, vis, ii, par, tilted, parity, bg32, least, lut, out):
     k = np.empty((6, n, s))
     _constants(rows, cols, vis, i0, i1, par[:s], par[s:s + n], par[s + n:s + 2 * n],
                par[s + 2 * n:s + 3 * n], par[s + 3 * n:s + 4 * n], tilted, k)
-    xs, vv, acc = _row_buffers()
+    bufs, acc = _row_buffers()
     lev = np.empty(FIELD_COLS + 1, np.float32)
     for x in range(g):
         a0 = gbox[x, 0]
@@ -328,7 +341,7 @@ def _digitised(rows, cols, vis, ii, par, tilted, parity, bg32, least, lut, out):
             if gcnt[x] == 1:
                 j = gmem[x, 0]
                 _cover_row(k, j, s, par[s + n + j], par[s + 2 * n + j], par[s + 3 * n + j],
-                           tilted, r, parity, b0, nc, xs, vv, acc)
+                           tilted, r, parity, b0, nc, bufs, acc)
                 _store_row(acc, nc, bg32, least, lut, out, r, b0)
                 continue
             for c in range(nc):
@@ -338,7 +351,7 @@ def _digitised(rows, cols, vis, ii, par, tilted, parity, bg32, least, lut, out):
                 if box[j, 0] <= r < box[j, 2]:
                     mc = box[j, 3] - box[j, 1]
                     _cover_row(k, j, s, par[s + n + j], par[s + 2 * n + j],
-                               par[s + 3 * n + j], tilted, r, parity, box[j, 1], mc, xs, vv,
+                               par[s + 3 * n + j], tilted, r, parity, box[j, 1], mc, bufs,
                                acc)
                     off = box[j, 1] - b0
                     for c in range(mc):
