@@ -512,6 +512,7 @@ class Rig:
     def _fields(self, program, fields: int, events) -> Iterator[FieldRecord]:
         camera, scene, digimax, seed = self.camera, self.scene, self.digimax, self.seed
         faults = self.faults
+        any_faults = faults.any              # a Faults is frozen: the same for the whole run
         truths: dict[int, dict] = {}
         flipped: dict[int, int] = {}
 
@@ -529,7 +530,7 @@ class Rig:
             return d
 
         def source(k: int):
-            arrival = faults.arrival(k) if faults.any else "ok"
+            arrival = faults.arrival(k) if any_faults else "ok"
             if arrival == "ok":
                 data, truth = digitiser().capture(camera, scene, k, seed)
                 if k < fields:
@@ -609,16 +610,17 @@ class Rig:
                 truth = camera.truth(scene, k)
             for old in [j for j in truths if j < k]:
                 del truths[old]
-            yield _made(FieldRecord, dict(
-                field=k, parity=k & 1, memory=mem, start_ns=start, analysis_start_ns=a_start,
-                analysis_end_ns=end, deadline_ns=deadline, time_used_ns=end - a_start,
-                probes=counts.get("probe", 0), reads=port.reads, centres=counts.get("centre", 0),
-                counts=counts, overrun=bool(port.deadline_hit or (port.torn_reads > 0 if race
-                                                                 else end > deadline)),
-                skipped=False,
-                torn_reads=port.torn_reads, error=error, truth=truth, result=result,
-                faults=injected(k, port) if faults.any else {},
-                cpu=port.cpu_stats if timed else {}))
+            yield _made(FieldRecord, {
+                "field": k, "parity": k & 1, "memory": mem, "start_ns": start,
+                "analysis_start_ns": a_start, "analysis_end_ns": end, "deadline_ns": deadline,
+                "time_used_ns": end - a_start, "probes": counts.get("probe", 0),
+                "reads": port.reads, "centres": counts.get("centre", 0), "counts": counts,
+                "overrun": bool(port.deadline_hit or (port.torn_reads > 0 if race
+                                                      else end > deadline)),
+                "skipped": False, "torn_reads": port.torn_reads, "error": error,
+                "truth": truth, "result": result,
+                "faults": injected(k, port) if any_faults else {},
+                "cpu": port.cpu_stats if timed else {}})
             for old in [j for j in flipped if j < k]:
                 del flipped[old]
             k += 1
@@ -634,5 +636,5 @@ class Rig:
                         deadline_ns=field_start_ns(k + 2), time_used_ns=0, probes=0, reads=0,
                         centres=0, counts={}, overrun=False, skipped=True, torn_reads=0,
                         error=None, truth=truth, result={},
-                        faults=injected(k) if faults.any else {})
+                        faults=injected(k) if any_faults else {})
                     k += 1
