@@ -174,3 +174,29 @@ def test_capture_is_digitise_of_render(camera, builtin_scene):
             field, truth = d.capture(camera, builtin_scene, k, 3)
             assert np.array_equal(field, d.digitise(a))
             assert truth == a.truth
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_rig_stores_the_reference_fields_of_random_scenes(monkeypatch, seed):
+    """Gait scenes with reflections, a light, hidden and tilted markers: the fields the rig
+    stores are those of the numpy reference digitised, and the truth is the same."""
+    from vme_sim.rig import Rig
+    from vme_sim.scene.disturb import DisturbedScene, Hide, Tilt
+    from vme_sim.scene.gait import GaitScene
+    rng = np.random.default_rng(seed)
+    base = GaitScene(seed=seed)
+    names = base.marker_names
+    scene = DisturbedScene(base, reflections=int(rng.integers(0, 6)), light=bool(seed & 1),
+                           hide=(Hide(names[seed % len(names)], 0.05, 0.3),),
+                           tilt=(Tilt(names[(seed + 1) % len(names)], 50.0, 30.0),), seed=seed)
+    rig = Rig(scene, digimax=Digimax(threshold=int(rng.integers(60, 200))))
+    ks = rng.choice(40, 8, replace=False).tolist()
+    got = [rig.render(k) for k in ks]
+    truths = [rig.digimax.capture(rig.camera, scene, k)[1] for k in ks]
+    with monkeypatch.context() as mp:
+        mp.setattr(cam, "coverage_available", lambda: False)
+        for k, field, truth in zip(ks, got, truths):
+            a = rig.camera.render(scene, k)
+            if EXACT:
+                assert np.array_equal(field, rig.digimax.digitise(a))
+            assert truth == a.truth
