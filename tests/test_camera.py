@@ -231,3 +231,13 @@ def test_bad_exposure_arguments():
         Strobe(25, flash_ns=50_000_000)
     with pytest.raises(ValueError, match="k must"):
         Camera().render(MovingMarkers(), -1)
+
+
+def test_overlapping_boxes_merge_in_order():
+    """Boxes merge pairwise until disjoint, members in the order their coverage is summed;
+    an empty box is left out."""
+    from vme_sim.coverage import merge_boxes
+    # A overlaps C, the merged box then overlaps B; D is empty, E stands apart
+    fr0, fc0, fr1, fc1 = [0, 10, 4, 7, 40], [0, 10, 4, 7, 40], [5, 15, 11, 7, 45], [5, 15, 11, 9, 45]
+    assert merge_boxes(fr0, fc0, fr1, fc1) == [(0, 0, 15, 15, [0, 2, 1]), (40, 40, 45, 45, [4])]
+    assert merge_boxes([], [], [], []) == []

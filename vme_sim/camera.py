@@ -62,7 +62,8 @@ from typing import Any, Union
 
 import numpy as np
 
-from .coverage import MAX_PIECES, coverage, coverage_available, digitise_coverage
+from .coverage import (MAX_PIECES, coverage, coverage_available, digitise_coverage,
+                       merge_boxes)
 from .scene.base import Blobs, Scene
 from .video import (FIELD_COLS, FIELD_NS, FIELD_ROWS, FRAME_NS, PIXEL_ASPECT, field_parity,
                     field_start_ns)
@@ -618,11 +619,8 @@ def _render(b: Blobs, i0, i1, w, parity: int, jitter, background: float) -> tupl
         if got is None:
             return [], None
         fr0, fc0, fr1, fc1, cov = got
-    n = len(fr0)
     # cut each object's patch to its box and merge boxes that overlap
-    boxes = [[fr0[j], fc0[j], fr1[j], fc1[j], [j]] for j in range(n)
-             if fr1[j] > fr0[j] and fc1[j] > fc0[j]]
-    boxes = _merge(boxes)
+    boxes = merge_boxes(fr0, fc0, fr1, fc1)
     out = []
     places = []
     merged = []
@@ -813,24 +811,3 @@ def _cover_numpy(row, col, vis, allvis: bool, sv, i0, i1, w, bright, tilted: boo
     np.maximum(hi, _ZERO32, out=hi)                                    # covered part of the piece
     cov = np.matmul(wts.T.astype(f4)[:, None, :], hi.reshape(n, s, -1)).reshape(n, H, W)
     return fr0, fc0, fr1, fc1, cov
-
-
-def _merge(boxes: list) -> list:
-    """Merge overlapping boxes ``[r0, c0, r1, c1, members]`` until all are disjoint."""
-    i = 0
-    while i < len(boxes):
-        a = boxes[i]
-        merged = False
-        for j in range(i + 1, len(boxes)):
-            b = boxes[j]
-            if a[0] < b[2] and b[0] < a[2] and a[1] < b[3] and b[1] < a[3]:
-                boxes[i] = [min(a[0], b[0]), min(a[1], b[1]), max(a[2], b[2]), max(a[3], b[3]),
-                            a[4] + b[4]]
-                del boxes[j]
-                merged = True
-                break
-        if merged:
-            i = 0
-        else:
-            i += 1
-    return boxes

@@ -51,7 +51,8 @@ from .framestore import field_image
 from .jit import compile_cached
 from .video import FIELD_COLS, FIELD_ROWS
 
-__all__ = ["coverage", "coverage_available", "digitise_coverage", "prepare", "MAX_PIECES"]
+__all__ = ["coverage", "coverage_available", "digitise_coverage", "merge_boxes", "prepare",
+           "MAX_PIECES"]
 
 try:                                    # the optional fast path: pip install 'fir-rig[fast]'
     import numba as _numba
@@ -276,22 +277,17 @@ def _store_row(acc, nc, bg32, least, lut, out, r, c0):
             out[r, c0 + c] = lut[int(x)]
 
 
-def _digitised(rows, cols, vis, ii, par, tilted, parity, bg32, least, lut, out):
-    """Write the stored values of the objects' patches into the field ``out``, in place.
+def _merge(box, gbox, gmem, gcnt):
+    """Merge the non-empty boxes ``box`` (n, 4) that overlap until all are disjoint.
 
-    The arguments up to ``parity`` are :func:`_coverage`'s.  Each object's coverage
-    plus the background ``bg32`` (float32) is converted as the Digimax converts the
-    camera's patches (:func:`_store_row`): objects whose boxes overlap are merged
-    exactly as :func:`vme_sim.camera._merge` merges them (a pixel's level the float32
-    sum of its members' coverage in the merged order, then the background).  ``out``
-    already holds the background's stored value elsewhere.  Returns the number of
-    patches written.
+    Boxes ``(r0, c0, r1, c1)`` (ends exclusive) are taken in order; the first pair that
+    overlaps becomes one box holding the members of both (the first's, then the
+    second's), and the search starts again.  Writes the groups' boxes into ``gbox``,
+    their members in order into ``gmem`` and their counts into ``gcnt``; returns the
+    number of groups.  The camera's patches and the stored fields both come from it
+    (compiled in the kernels, plain Python in the numpy reference).
     """
-    n, s, i0, i1, box = _unpack(rows, cols, vis, ii, par, parity)
-    # the non-empty boxes in order, then merged as camera._merge does
-    gbox = np.empty((n, 4), np.int64)
-    gmem = np.empty((n, n), np.int64)
-    gcnt = np.zeros(n, np.int64)
+    n = box.shape[0]
     g = 0
     for j in range(n):
         if box[j, 2] > box[j, 0] and box[j, 3] > box[j, 1]:
@@ -300,8 +296,6 @@ def _digitised(rows, cols, vis, ii, par, tilted, parity, bg32, least, lut, out):
             gmem[g, 0] = j
             gcnt[g] = 1
             g += 1
-    if g == 0:
-        return 0
     i = 0
     while i < g:
         merged = False
@@ -328,6 +322,27 @@ def _digitised(rows, cols, vis, ii, par, tilted, parity, bg32, least, lut, out):
             i = 0
         else:
             i += 1
+    return g
+
+
+def _digitised(rows, cols, vis, ii, par, tilted, parity, bg32, least, lut, out):
+    """Write the stored values of the objects' patches into the field ``out``, in place.
+
+    The arguments up to ``parity`` are :func:`_coverage`'s.  Each object's coverage
+    plus the background ``bg32`` (float32) is converted as the Digimax converts the
+    camera's patches (:func:`_store_row`): objects whose boxes overlap are merged by
+    :func:`_merge`, as the camera merges its patches (a pixel's level the float32 sum
+    of its members' coverage in the merged order, then the background).  ``out``
+    already holds the background's stored value elsewhere.  Returns the number of
+    patches written.
+    """
+    n, s, i0, i1, box = _unpack(rows, cols, vis, ii, par, parity)
+    gbox = np.empty((n, 4), np.int64)
+    gmem = np.empty((n, n), np.int64)
+    gcnt = np.zeros(n, np.int64)
+    g = _merge(box, gbox, gmem, gcnt)
+    if g == 0:
+        return 0
     k = np.empty((6, n, s))
     _constants(rows, cols, vis, i0, i1, par[:s], par[s:s + n], par[s + n:s + 2 * n],
                par[s + 2 * n:s + 3 * n], par[s + 3 * n:s + 4 * n], tilted, k)
@@ -371,7 +386,7 @@ def _kernel():
         # the kernel sees the compiled functions it calls through the module's globals
         compile_cached(_numba, globals(),
                        ("_boxes", "_constants", "_cover_row", "_row_buffers", "_unpack", "_coverage",
-                        "_store_row", "_digitised"), _warm_up)
+                        "_merge", "_store_row", "_digitised"), _warm_up)
         _KERNEL = globals()["_coverage"]
     return _KERNEL
 
@@ -386,6 +401,8 @@ def _warm_up() -> None:
     lut.setflags(write=False)
     for least in (np.float32(0.5), np.float32(np.nan)):
         _digitised(*args, np.float32(0.0), least, lut, field_image())
+    box = np.zeros((1, 4), np.int64)
+    _merge(box, box.copy(), box.copy(), np.zeros(1, np.int64))
 
 
 def prepare() -> None:
@@ -472,6 +489,31 @@ def digitise_coverage(rows: np.ndarray, cols: np.ndarray, vis: np.ndarray, i0: n
     return _digitised_kernel()(*_arguments(rows, cols, vis, i0, i1, w, bright, l00, l11, l10,
                                            ext_r, ext_c, parity),
                                np.float32(background), np.float32(least), lut, out)
+
+
+def merge_boxes(fr0: list, fc0: list, fr1: list, fc1: list) -> list:
+    """The objects' boxes merged until disjoint, as the kernels merge them (:func:`_merge`).
+
+    Parameters
+    ----------
+    fr0, fc0, fr1, fc1 : list of int
+        Each object's box (field rows and pixels, ends exclusive); empty ones are left out.
+
+    Returns
+    -------
+    list of (r0, c0, r1, c1, members)
+        The disjoint boxes in the kernels' order, ``members`` the objects' indices in
+        the order their coverage is summed.
+    """
+    n = len(fr0)
+    box = np.array([fr0, fc0, fr1, fc1], np.int64).T.copy()
+    gbox = np.empty((n, 4), np.int64)
+    gmem = np.empty((n, n), np.int64)
+    gcnt = np.zeros(n, np.int64)
+    g = _merge(box, gbox, gmem, gcnt)        # compiled once the kernels are, else plain
+    counts = gcnt[:g].tolist()
+    return [(r0, c0, r1, c1, gmem[x, :counts[x]].tolist())
+            for x, (r0, c0, r1, c1) in enumerate(gbox[:g].tolist())]
 
 
 def _digitised_kernel():
