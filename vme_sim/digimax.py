@@ -8,7 +8,11 @@ markers become white (255), everything else black (0).  Any other table of
 
 Because the background of a field is one constant (see
 :mod:`vme_sim.camera`), the LUT is applied to the objects' patches only and
-the rest of the field gets the background's one output value.
+the rest of the field gets the background's one output value.  The rig films
+and stores a field in one step (:meth:`Digimax.capture`): where the camera's
+compiled coverage serves it, the kernel writes the stored values straight
+into the field without making the analogue patches, the same bytes as
+:meth:`Digimax.digitise` of :meth:`vme_sim.camera.Camera.render`.
 
 References
 ----------
