@@ -62,7 +62,8 @@ from typing import Any, Union
 
 import numpy as np
 
-from .coverage import MAX_PIECES, coverage, coverage_available
+from .coverage import (MAX_PIECES, coverage, coverage_available, digitise_coverage,
+                       merge_boxes)
 from .scene.base import Blobs, Scene
 from .video import (FIELD_COLS, FIELD_NS, FIELD_ROWS, FRAME_NS, PIXEL_ASPECT, field_parity,
                     field_start_ns)
@@ -461,6 +462,17 @@ class Camera:
         -------
         AnalogField
         """
+        got = self._exposed(scene, k, seed)
+        return got if got.__class__ is AnalogField else self._analog(got)
+
+    def _exposed(self, scene: Scene, k: int, seed: int):
+        """Field ``k`` up to its objects' patches.
+
+        Returns the :class:`AnalogField` when it is complete already (no object or piece,
+        sync jitter, noise), else ``(k, parity, background, truth, objects, i0, i1, w)``
+        for :meth:`_analog` (or for the Digimax to store straight from the coverage,
+        :meth:`vme_sim.digimax.Digimax.capture`).
+        """
         if isinstance(k, bool) or not isinstance(k, (int, np.integer)) or k < 0:
             raise ValueError(f"k must be a field index >= 0, got {k!r}")
         k = int(k)
@@ -481,12 +493,21 @@ class Camera:
         objs = _concat(mk, ex) if ex.shape[1] else mk
         if not objs.shape[1] or not len(i0):
             return AnalogField(k, p, bg, (), full, truth)
+        if jitter is None and full is None:
+            return (k, p, bg, truth, objs, i0, i1, w)
         patches, stack = _render(objs, i0, i1, w, p, jitter, bg)
         if full is not None:
             for r0, c0, lev in patches:
                 h, wd = lev.shape
                 full[r0:r0 + h, c0:c0 + wd] += lev - bg
             return AnalogField(k, p, bg, (), full, truth)
+        return AnalogField(k, p, bg, tuple(patches), None, truth, stack)
+
+    @staticmethod
+    def _analog(got: tuple) -> AnalogField:
+        """The :class:`AnalogField` of :meth:`_exposed`'s objects."""
+        k, p, bg, truth, objs, i0, i1, w = got
+        patches, stack = _render(objs, i0, i1, w, p, None, bg)
         return AnalogField(k, p, bg, tuple(patches), None, truth, stack)
 
 
@@ -553,7 +574,7 @@ def _truth(mk: Blobs, i0, i1, w, parity: int) -> dict[str, list[float] | None]:
     if not names or len(i0) == 0:
         return {name: None for name in names}
     vis = mk.visible
-    if vis.all():
+    if np.count_nonzero(vis) == vis.size:                 # vis.all(), in a third of the time
         wi = _instant_weights(i0, i1, w, mk.row.shape[0])
         rows = (wi @ mk.row).tolist()
         cols = (wi @ mk.col).tolist()
@@ -582,29 +603,10 @@ def _render(b: Blobs, i0, i1, w, parity: int, jitter, background: float) -> tupl
     coordinates along and across the displacement ``d``), clipped to [0, 1].
     Shape and brightness are those of the middle sample instant.
     """
-    row, col = b.row, b.col
-    vis = b.visible
-    allvis = bool(vis.all())
-    mid = row.shape[0] // 2
-    if allvis:
-        sv = None
-        sel = None
-    else:
-        vis = np.asarray(vis, bool)
-        sv = (vis[i0] & vis[i1]).T                                       # (n, s)
-        keep = sv.any(axis=1)
-        if not keep.any():
-            return [], None
-        sel = None if keep.all() else np.flatnonzero(keep)
-        if sel is not None:
-            row, col, vis, sv = row[:, sel], col[:, sel], vis[:, sel], sv[sel]
-    diam = b.diameter[mid]
-    bright = b.brightness[mid]
-    tilt = b.tilt_deg[mid]
-    axis = b.tilt_axis_deg[mid]
-    if sel is not None:
-        diam, bright, tilt, axis = diam[sel], bright[sel], tilt[sel], axis[sel]
-    tilted, l00, l11, l10, ext_r, ext_c = _shape(diam, tilt, axis)
+    obj = _objects(b, i0, i1)
+    if obj is None:
+        return [], None
+    row, col, vis, allvis, sv, bright, tilted, l00, l11, l10, ext_r, ext_c = obj
     if jitter is None and 1 <= len(i0) <= MAX_PIECES and coverage_available():
         fr0, fc0, fr1, fc1, cov = coverage(
             row, col, np.asarray(vis, bool), i0, i1, w, bright, l00, l11, l10, ext_r, ext_c,
@@ -617,11 +619,8 @@ def _render(b: Blobs, i0, i1, w, parity: int, jitter, background: float) -> tupl
         if got is None:
             return [], None
         fr0, fc0, fr1, fc1, cov = got
-    n = len(fr0)
     # cut each object's patch to its box and merge boxes that overlap
-    boxes = [[fr0[j], fc0[j], fr1[j], fc1[j], [j]] for j in range(n)
-             if fr1[j] > fr0[j] and fc1[j] > fc0[j]]
-    boxes = _merge(boxes)
+    boxes = merge_boxes(fr0, fc0, fr1, fc1)
     out = []
     places = []
     merged = []
@@ -641,6 +640,58 @@ def _render(b: Blobs, i0, i1, w, parity: int, jitter, background: float) -> tupl
     cov += background
     return out, (cov, tuple(places), tuple(merged))
 
+
+def _objects(b: Blobs, i0, i1) -> tuple | None:
+    """The objects of ``b`` that are visible over some piece, ready for the coverage.
+
+    Returns ``(row, col, vis, allvis, sv, bright, tilted, l00, l11, l10, ext_r, ext_c)``
+    (``sv`` (n, s) where each object is visible over each piece, None when all are always
+    visible; the shapes of :func:`_shape`), or None when no object is visible over a piece.
+    """
+    row, col = b.row, b.col
+    vis = b.visible
+    allvis = np.count_nonzero(vis) == vis.size            # vis.all()
+    mid = row.shape[0] // 2
+    if allvis:
+        sv = None
+        sel = None
+    else:
+        vis = np.asarray(vis, bool)
+        sv = (vis[i0] & vis[i1]).T                                       # (n, s)
+        keep = sv.any(axis=1)
+        if not keep.any():
+            return None
+        sel = None if keep.all() else np.flatnonzero(keep)
+        if sel is not None:
+            row, col, vis, sv = row[:, sel], col[:, sel], vis[:, sel], sv[sel]
+    diam = b.diameter[mid]
+    bright = b.brightness[mid]
+    tilt = b.tilt_deg[mid]
+    axis = b.tilt_axis_deg[mid]
+    if sel is not None:
+        diam, bright, tilt, axis = diam[sel], bright[sel], tilt[sel], axis[sel]
+    tilted, l00, l11, l10, ext_r, ext_c = _shape(diam, tilt, axis)
+    return row, col, vis, allvis, sv, bright, tilted, l00, l11, l10, ext_r, ext_c
+
+
+def _store(b: Blobs, i0, i1, w, parity: int, background: float, lut: np.ndarray, least,
+           out: np.ndarray) -> bool:
+    """Write the stored values of the objects' patches into the field ``out``, if compiled.
+
+    The same bytes as ``lut[adc(level)]`` of :func:`_render`'s patches (no jitter), written
+    by :func:`vme_sim.coverage.digitise_coverage` straight from the coverage (``least``: the
+    least white float32 level of a two-level table, else NaN); ``out``
+    holds the background's stored value elsewhere.  Returns False, with nothing written,
+    where the compiled coverage does not serve these pieces (then the caller renders).
+    """
+    if not (1 <= len(i0) <= MAX_PIECES and coverage_available()):
+        return False
+    obj = _objects(b, i0, i1)
+    if obj is not None:
+        row, col, vis, _, _, bright, _, l00, l11, l10, ext_r, ext_c = obj
+        digitise_coverage(row, col, vis, i0, i1, w, bright, l00, l11, l10, ext_r, ext_c,
+                          parity, background, lut, least, out)
+    return True
 
 def _cover_numpy(row, col, vis, allvis: bool, sv, i0, i1, w, bright, tilted: bool, l00, l11,
                  l10, ext_r, ext_c, parity: int, jitter):
@@ -760,24 +811,3 @@ def _cover_numpy(row, col, vis, allvis: bool, sv, i0, i1, w, bright, tilted: boo
     np.maximum(hi, _ZERO32, out=hi)                                    # covered part of the piece
     cov = np.matmul(wts.T.astype(f4)[:, None, :], hi.reshape(n, s, -1)).reshape(n, H, W)
     return fr0, fc0, fr1, fc1, cov
-
-
-def _merge(boxes: list) -> list:
-    """Merge overlapping boxes ``[r0, c0, r1, c1, members]`` until all are disjoint."""
-    i = 0
-    while i < len(boxes):
-        a = boxes[i]
-        merged = False
-        for j in range(i + 1, len(boxes)):
-            b = boxes[j]
-            if a[0] < b[2] and b[0] < a[2] and a[1] < b[3] and b[1] < a[3]:
-                boxes[i] = [min(a[0], b[0]), min(a[1], b[1]), max(a[2], b[2]), max(a[3], b[3]),
-                            a[4] + b[4]]
-                del boxes[j]
-                merged = True
-                break
-        if merged:
-            i = 0
-        else:
-            i += 1
-    return boxes
