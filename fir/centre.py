@@ -45,6 +45,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .lattice import DEFAULT_DIAMETER_ROWS, FIELD_ASPECT
+from .cog_fill import kernel as fill_kernel, new_state as new_fill_state
 from .port import fast_verbs
 
 __all__ = ["Chords", "chord_centre", "cog_centre", "cog_box_limits", "diameter_ok", "run_limits",
@@ -228,6 +229,11 @@ def cog_centre(port, row: int, col: int, diameter_rows: float = DEFAULT_DIAMETER
     growing).  Without ``clip`` a box reaching past the edge makes the port
     raise IndexError (the emulator's bus error).
 
+    Two paths.  With numba (the ``fast`` extra) the object is kept by a compiled seed fill
+    (:mod:`fir.cog_fill`); without it, or with ``FIR_COMPILED=0``, in Python sets (the
+    reference).  Both make the same reads and charges in the same order and give the same
+    result.
+
     Parameters
     ----------
     port : PixelPort
@@ -262,7 +268,17 @@ def cog_centre(port, row: int, col: int, diameter_rows: float = DEFAULT_DIAMETER
     centre of gravity would be a better alternative, but it takes too much
     time".
     """
-    hr, hc, max_r, max_c = cog_box_limits(diameter_rows, aspect, max_diameters)
+    limits = cog_box_limits(diameter_rows, aspect, max_diameters)
+    grow = fill_kernel()
+    if grow is None:
+        return _cog_reference(port, row, col, limits, clip)
+    return _cog_compiled(port, row, col, limits, clip, grow)
+
+
+def _cog_reference(port, row: int, col: int, limits: tuple, clip: bool) -> Chords:
+    """:func:`cog_centre`'s rule with the white pixels and the object in Python sets (the
+    reference; ``limits`` from :func:`cog_box_limits`)."""
+    hr, hc, max_r, max_c = limits
     r0, r1, c0, c1 = row - hr, row + hr, col - hc, col + hc
     h = w = 0
     if clip:
@@ -328,6 +344,87 @@ def cog_centre(port, row: int, col: int, diameter_rows: float = DEFAULT_DIAMETER
         return Chords(float(row), float(col), 0, 0)
     return Chords(obj.sum_r / obj.n, obj.sum_c / obj.n, max(obj.rows) - min(obj.rows) + 1,
                   max(obj.cols) - min(obj.cols) + 1)
+
+
+def _cog_compiled(port, row: int, col: int, limits: tuple, clip: bool, grow) -> Chords:
+    """:func:`cog_centre`'s rule with the object kept by the compiled fill ``grow``
+    (:mod:`fir.cog_fill`): the same reads and charges as :func:`_cog_reference`, in the same
+    order, and the same result."""
+    hr, hc, max_r, max_c = limits
+    r0, r1, c0, c1 = row - hr, row + hr, col - hc, col + hc
+    h = w = 0
+    if clip:
+        h, w = port.shape
+        port.charge("bounds_check", 1)
+        r0, r1, c0, c1 = max(r0, 0), min(r1, h - 1), max(c0, 0), min(c1, w - 1)
+    read = port.read
+    # the reference's np.mgrid box, row by row, built without mgrid's index machinery
+    if r1 >= r0 and c1 >= c0:
+        rr = np.arange(r0, r1 + 1).repeat(c1 - c0 + 1)
+        cc = np.empty((r1 - r0 + 1, c1 - c0 + 1), np.int64)
+        cc[:] = np.arange(c0, c1 + 1)
+        cc = cc.ravel()
+    else:   # a box clipped away (P off the picture): built, or refused, as the reference does
+        rr, cc = np.mgrid[r0:r1 + 1, c0:c1 + 1]
+        rr = rr.ravel()
+        cc = cc.ravel()
+    got = read(rr, cc, op="cog_pixel")
+    # P is at index (max_r, max_c) of the state: a box of at most max_r x max_c holding P
+    # keeps a border of unread pixels inside it
+    state, rcnt, ccnt, acc, stack, pr, pc = new_fill_state(max_r, max_c)
+    orow, ocol = row - pr, col - pc
+    grow(state, rcnt, ccnt, acc, stack, rr, cc, got, orow, ocol, pr, pc)
+    # no object (P not white): no border holds one of its pixels, so no side grows (and a
+    # box clipped away from an off-picture P need not lie in the state)
+    open_ = [bool(acc[2])] * 4         # top, bottom, left, right may still grow
+    cut = False
+    while True:
+        grew = False
+        for side in range(4):
+            if not open_[side]:
+                continue
+            edge = (r0, r1, c0, c1)[side]
+            if not (rcnt[edge - orow] if side < 2 else ccnt[edge - ocol]):
+                continue
+            if (r1 - r0 + 1 >= max_r) if side < 2 else (c1 - c0 + 1 >= max_c):
+                open_[side] = False
+                cut = True
+                continue
+            if clip:
+                port.charge("bounds_check", 1)
+                if edge == (0, h - 1, 0, w - 1)[side]:
+                    open_[side] = False
+                    continue
+            new = edge - 1 if side in (0, 2) else edge + 1
+            if side < 2:
+                lc = np.arange(c0, c1 + 1)
+                lr = np.full(len(lc), new)
+            else:
+                lr = np.arange(r0, r1 + 1)
+                lc = np.full(len(lr), new)
+            got = read(lr, lc, op="cog_pixel")
+            if side == 0:
+                r0 = new
+            elif side == 1:
+                r1 = new
+            elif side == 2:
+                c0 = new
+            else:
+                c1 = new
+            grow(state, rcnt, ccnt, acc, stack, lr, lc, got, orow, ocol, -1, -1)
+            grew = True
+        if not grew:
+            break
+    if cut:
+        log.debug("centre of gravity at (%d, %d): white image cut off at the %d x %d box limit",
+                  row, col, max_r, max_c)
+    n = int(acc[2])
+    if not n:  # cannot happen for a white P, but a port may disagree
+        return Chords(float(row), float(col), 0, 0)
+    lines = np.flatnonzero(rcnt)
+    columns = np.flatnonzero(ccnt)
+    return Chords(int(acc[0]) / n, int(acc[1]) / n, int(lines[-1] - lines[0]) + 1,
+                  int(columns[-1] - columns[0]) + 1)
 
 
 class _Object:

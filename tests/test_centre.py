@@ -198,6 +198,89 @@ def test_cog_at_the_edge_clips_or_faults():
     assert port.counts["bounds_check"] == 1 + 1 + (rr.max() + 1 - (5 + hr))
 
 
+class RecordingPort(ArrayPort):
+    """An ArrayPort that logs every read (its points and op) and every charge, in order."""
+
+    def __init__(self, image):
+        super().__init__(image)
+        self.log = []
+
+    def read(self, rows, cols, op="pixel"):
+        self.log.append(("read", op, np.asarray(rows).tolist(), np.asarray(cols).tolist()))
+        return super().read(rows, cols, op)
+
+    def charge(self, op, count=1):
+        self.log.append(("charge", op, count))
+        self.counts[op] += count
+
+
+def _cog_outcome(centre, image, row, col, limits, clip, *grow):
+    """What one centre-of-gravity path did: its result or error, the port's log and counts."""
+    port = RecordingPort(image)
+    try:
+        got = centre(port, row, col, limits, clip, *grow)
+    except (IndexError, ValueError) as exc:
+        got = (type(exc).__name__, str(exc))
+    return got, port.log, dict(port.counts), port.reads
+
+
+def _blobs(seed, shape, n_blobs, noise):
+    """A field of random ellipses and streaks, some touching, some cut by the edge, plus noise."""
+    rng = np.random.default_rng(seed)
+    img = rng.random(shape) < noise
+    rr, cc = np.mgrid[:shape[0], :shape[1]]
+    for _ in range(n_blobs):
+        r, c = rng.uniform(-4, shape[0] + 4), rng.uniform(-4, shape[1] + 4)
+        a, b = rng.uniform(0.5, 9), rng.uniform(0.5, 14)
+        t = rng.uniform(0, math.pi)
+        y, x = rr - r, cc - c
+        u, v = x * math.cos(t) + y * math.sin(t), -x * math.sin(t) + y * math.cos(t)
+        img |= (u / b) ** 2 + (v / a) ** 2 <= 1
+    return img.astype(np.uint8)
+
+
+@settings(max_examples=300, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1), n_blobs=st.integers(0, 6),
+       noise=st.sampled_from([0.0, 0.0, 0.02, 0.2, 0.6]),
+       d=st.floats(0.6, 9.0), aspect=st.floats(0.5, 2.0), max_d=st.floats(0.3, 8.0),
+       clip=st.booleans(), white_p=st.booleans(), pick=st.integers(0, 2**32 - 1))
+def test_cog_compiled_fill_is_the_reference(seed, n_blobs, noise, d, aspect, max_d, clip,
+                                            white_p, pick):
+    """The compiled fill gives the reference's centre and extent, reads the same pixels in
+    the same order, charges the same and raises the same IndexError, on random fields."""
+    from fir import centre as C
+    from fir.cog_fill import kernel
+
+    grow = kernel()
+    if grow is None:
+        pytest.skip("the compiled fill needs numba (pip install '.[fast]'; FIR_COMPILED=0 "
+                    "turns it off)")
+    img = _blobs(seed, (40, 56), n_blobs, noise)
+    rr, cc = np.nonzero(img)
+    if white_p and len(rr):
+        row, col = int(rr[pick % len(rr)]), int(cc[pick % len(rr)])
+    else:                       # any point, some of them off the picture
+        row, col = pick % 60 - 10, (pick // 60) % 76 - 10
+    limits = cog_box_limits(d, aspect, max_d)
+    ref = _cog_outcome(C._cog_reference, img, row, col, limits, clip)
+    fast = _cog_outcome(C._cog_compiled, img, row, col, limits, clip, grow)
+    assert fast == ref
+
+
+def test_cog_centre_takes_the_compiled_fill_when_there_is_one(monkeypatch):
+    """cog_centre runs the compiled fill when numba gives one and the reference when not."""
+    from fir import centre as C
+
+    calls = []
+    monkeypatch.setattr(C, "_cog_compiled", lambda *a: calls.append("compiled"))
+    monkeypatch.setattr(C, "_cog_reference", lambda *a: calls.append("reference"))
+    monkeypatch.setattr(C, "fill_kernel", lambda: None)
+    cog_centre(ArrayPort(draw_markers([(100.0, 200.0)])), 100, 200)
+    monkeypatch.setattr(C, "fill_kernel", lambda: object())
+    cog_centre(ArrayPort(draw_markers([(100.0, 200.0)])), 100, 200)
+    assert calls == ["reference", "compiled"]
+
+
 @pytest.mark.parametrize("kw", [{"max_diameters": 0.0}, {"max_diameters": float("nan")},
                                 {"diameter_rows": -1.0}, {"aspect": 0}])
 def test_cog_rejects_bad_sizes(kw):
