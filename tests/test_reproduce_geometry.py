@@ -4,6 +4,7 @@ import math
 
 import numpy as np
 import pytest
+from hypothesis import given, settings, strategies as st
 
 from fir.lattice import Lattice
 from fir.matrix import Rectangle, build_matrix
@@ -55,6 +56,33 @@ def test_marker_between_four_points_is_missed():
     centre7 = np.array([[100 + 3.5, 200 + 4.0]])
     img7 = spacing.digitise_markers(centre7)
     assert not spacing.lattice_misses(img7, centre7, lat7, np.array([[100, 200]]))[0]
+
+
+def _misses_or_error(f, *args):
+    try:
+        return f(*args).tolist()
+    except IndexError as exc:
+        return ("IndexError", str(exc))
+
+
+@settings(max_examples=150, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1), n=st.integers(1, 12), row_step=st.integers(1, 12),
+       col_step=st.integers(1, 14), shear=st.integers(0, 13), near_edge=st.booleans(),
+       grid=st.sampled_from([1, 2, 4, 2**30]))
+def test_lattice_misses_all_at_once_is_the_scan_marker_by_marker(seed, n, row_step, col_step,
+                                                                 shear, near_edge, grid):
+    """The markers' boxes read all at once give the per-marker scans' answers, and the same
+    error where a box reaches off the picture before a white point."""
+    rng = np.random.default_rng(seed)
+    lat = Lattice(row_step, col_step, shear)
+    lo, hi = ((-3.0, 259.0), (-3.0, 387.0)) if near_edge else ((20.0, 236.0), (20.0, 364.0))
+    centres = np.stack([rng.uniform(*lo, n), rng.uniform(*hi, n)], axis=1)
+    centres = np.round(centres * grid) / grid       # boxes' edges on whole pixels too
+    img = spacing.digitise_markers(np.clip(centres, 8, [248, 376]))
+    img[rng.random(img.shape) < 0.01] = 255                      # some white off the markers
+    origins = np.stack([rng.integers(0, row_step, n), rng.integers(0, col_step, n)], axis=1)
+    assert (_misses_or_error(spacing.lattice_misses, img, centres, lat, origins)
+            == _misses_or_error(spacing._scanned_misses, img, centres, lat, origins))
 
 
 def test_continuous_model_limits():

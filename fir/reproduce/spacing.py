@@ -118,8 +118,55 @@ def lattice_misses(image: np.ndarray, centres: np.ndarray, lattice: Lattice,
 
     Marker ``j`` (centre ``centres[j]``) is tested against the lattice translated to the
     whole-pixel origin ``origins[j]``: the lattice's points inside the marker's bounding box
-    (plus a pixel) are scanned through an :class:`~fir.port.ArrayPort`.
+    (plus a pixel) are read, and the marker is missed when none is white.  The points are
+    those of :meth:`fir.lattice.Lattice.points` over the box, computed for every marker at
+    once with the same floating-point operations; a marker whose points reach off the
+    picture is scanned point by point through an :class:`~fir.port.ArrayPort`
+    (:func:`_scanned_misses`, the reference), which stops at the first white point and
+    otherwise raises at the edge as the port does.
     """
+    image = np.asarray(image)
+    cen = np.asarray(centres, dtype=float).reshape(-1, 2)
+    org = np.asarray(origins).reshape(-1, 2).astype(np.int64)
+    n = len(cen)
+    if not n:
+        return np.zeros(0, bool)
+    hr, hc = D_ROWS / 2 + 1, D_COLS / 2 + 1
+    rs, cs, sh = lattice.row_step, lattice.col_step, lattice.shear
+    # Lattice.points(row_lo, row_hi, col_lo, col_hi) for each marker, as arrays over markers
+    row_lo = cen[:, 0] - hr - org[:, 0]
+    row_hi = cen[:, 0] + hr - org[:, 0]
+    col_lo = cen[:, 1] - hc - org[:, 1]
+    col_hi = cen[:, 1] + hc - org[:, 1]
+    i0 = np.ceil(row_lo / rs).astype(np.int64)
+    i1 = np.floor(row_hi / rs).astype(np.int64)
+    j0 = np.floor((col_lo - cs) / cs).astype(np.int64)
+    j1 = np.ceil(col_hi / cs).astype(np.int64)
+    ki = max(int((i1 - i0).max()) + 1, 0)
+    kj = int((j1 - j0).max()) + 1
+    i = i0[:, None] + np.arange(ki)                              # (n, ki)
+    j = j0[:, None] + np.arange(kj)                              # (n, kj)
+    cols = ((i * sh) % cs)[:, :, None] + (j * cs)[:, None, :]    # (n, ki, kj)
+    rows = np.broadcast_to((i * rs)[:, :, None], cols.shape)
+    keep = ((i <= i1[:, None])[:, :, None] & (j <= j1[:, None])[:, None, :]
+            & (cols >= col_lo[:, None, None]) & (cols <= col_hi[:, None, None]))
+    rows = rows + org[:, 0, None, None]
+    cols = cols + org[:, 1, None, None]
+    h, w = image.shape
+    inside = (rows >= 0) & (rows < h) & (cols >= 0) & (cols < w)
+    white = np.zeros(cols.shape, bool)
+    white[keep & inside] = image[rows[keep & inside], cols[keep & inside]] != 0
+    out = ~white.reshape(n, -1).any(axis=1)
+    edge = (keep & ~inside).reshape(n, -1).any(axis=1)
+    for j in np.flatnonzero(edge).tolist():     # off the picture: as the port reads them
+        out[j] = _scanned_misses(image, cen[j:j + 1], lattice, org[j:j + 1])[0]
+    return out
+
+
+def _scanned_misses(image: np.ndarray, centres: np.ndarray, lattice: Lattice,
+                    origins: np.ndarray) -> np.ndarray:
+    """:func:`lattice_misses` one marker at a time, each box's points scanned through an
+    :class:`~fir.port.ArrayPort` (the reference)."""
     port = ArrayPort(image)
     hr, hc = D_ROWS / 2 + 1, D_COLS / 2 + 1
     out = np.zeros(len(centres), bool)
