@@ -268,6 +268,47 @@ def test_pixel_centre_exact_for_untilted_marker_on_pixel_centre():
     assert e[0] <= 1.0 / spacing.MARKER_FRAME_LINES + 1e-9
 
 
+@settings(max_examples=30, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1), tilt=st.floats(0, 70), axis=st.floats(0, 90),
+       noise=st.sampled_from([0.0, 0.02, 0.1]), bars=st.integers(0, 8))
+def test_chord_errors_from_one_pixel_a_run_are_those_from_every_pixel(seed, tilt, axis, noise,
+                                                                      bars):
+    """Finding the centre once for each short closed run gives every marker the worst error
+    found from every one of its pixels, on tilted markers with noise and long bars."""
+    rng = np.random.default_rng(seed)
+    tiles = np.asarray(spacing.tile_centres(), dtype=float)
+    edge = tiles[(tiles[:, 1] < 40) | (tiles[:, 1] > 344)]     # windows near the side edges
+    centres = np.concatenate([tiles[rng.choice(len(tiles), 3, replace=False)],
+                              edge[rng.choice(len(edge), 1)]]) + rng.uniform(0.0, 1.0, (4, 2))
+    img = spacing.digitise_markers(centres, tilt, axis)
+    img[rng.random(img.shape) < noise] = 255
+    for _ in range(bars):       # runs up to past the run limit through a window, some to an edge
+        k = int(rng.integers(0, 4))
+        r, c = int(centres[k, 0]) + int(rng.integers(-20, 21)), int(centres[k, 1])
+        img[r, max(c - int(rng.integers(0, 40)), 0):c + int(rng.integers(0, 40))] = 255
+
+    def worst(every_pixel):
+        try:
+            return rotation._worst_errors(img, centres, every_pixel).tolist()
+        except IndexError as exc:               # a chord run off the picture
+            return ("IndexError", str(exc))
+
+    assert worst(False) == worst(True)
+
+
+def test_chord_errors_of_a_run_longer_than_the_limit_from_every_pixel():
+    """A closed run longer than the horizontal run limit is followed from each of its pixels:
+    its worst chord centre is one no single pixel of it gives."""
+    c = np.array([[100.3, 200.6]])
+    img = spacing.digitise_markers(c)
+    img[115, 185:225] = 255                     # 40 pixels, black at both ends; the limit is 24
+    every = rotation._worst_errors(img, c, every_pixel=True)
+    assert rotation._worst_errors(img, c).tolist() == every.tolist()
+    img[115, 185:205] = 0                       # the 20 pixels left share their chords
+    assert rotation._worst_errors(img, c).tolist() == rotation._worst_errors(
+        img, c, every_pixel=True).tolist()
+
+
 def test_bad_angles_refused():
     """A tilt outside [0, 90) is refused naming the parameter."""
     with pytest.raises(ValueError, match="tilt_deg"):

@@ -167,20 +167,64 @@ def pixel_errors(tilt_deg: float, axis_deg: float, centres: np.ndarray) -> np.nd
         the centre found from any of its white pixels and the true centre.
     """
     _check_angles(tilt_deg, axis_deg)
-    image = digitise_markers(centres, tilt_deg, axis_deg)
+    return _worst_errors(digitise_markers(centres, tilt_deg, axis_deg), centres)
+
+
+def _worst_errors(image: np.ndarray, centres: np.ndarray, every_pixel: bool = False) -> np.ndarray:
+    """:func:`pixel_errors` on ``image``: for each marker, the worst error of the chord centre
+    found from a white pixel of the 41 x 41 window around its centre.
+
+    Pixels of one horizontal run share their chords when the run is black at both ends and
+    no longer than the horizontal run limit: from any of them the first scan finds both ends
+    (it reads at most the limit), its midpoint column is then the run's own, and every later
+    scan starts from that line and column.  So the centre is found from one pixel of such a
+    run and counts for all of them; with ``every_pixel`` (the reference) from every pixel.
+    """
     port = ArrayPort(image)
     lim_r, lim_c = run_limits(D_ROWS)
     white = image > 0
     out = np.zeros(len(centres))
     for j, (r0, c0) in enumerate(np.asarray(centres).tolist()):
         a0, b0 = int(r0) - 20, int(c0) - 20
-        sub = white[a0:a0 + 41, b0:b0 + 41]
+        if every_pixel:
+            starts = (np.argwhere(white[a0:a0 + 41, b0:b0 + 41]) + (a0, b0)).tolist()
+        else:
+            starts = _run_starts(white, a0, b0, 41, lim_c)
         worst = 0.0
-        for pr, pc in np.argwhere(sub).tolist():
-            ch = chord_centre(port, pr + a0, pc + b0, lim_r, lim_c)
+        for pr, pc in starts:
+            ch = chord_centre(port, pr, pc, lim_r, lim_c)
             e = math.hypot(2.0 * (ch.row - r0), (ch.col - c0) / PIXEL_ASPECT)
             worst = e if e > worst else worst
         out[j] = worst / MARKER_FRAME_LINES
+    return out
+
+
+def _run_starts(white: np.ndarray, a0: int, b0: int, size: int, lim_c: int) -> list:
+    """White pixels (row, col) of ``white[a0:a0 + size, b0:b0 + size]`` to find a centre
+    from: the first of each horizontal run that is black at both ends and at most ``lim_c``
+    pixels from end to end (its pixels share their chords), every pixel of the others."""
+    w = white.shape[1]
+    sub = white[a0:a0 + size, b0:b0 + size]
+    out = []
+    for i in np.flatnonzero(sub.any(axis=1)).tolist():
+        row = a0 + i
+        line = white[row]
+        cols = (np.flatnonzero(sub[i]) + b0).tolist()
+        k = 0
+        while k < len(cols):
+            a = b = cols[k]
+            while a > 0 and line[a - 1]:
+                a -= 1
+            while b < w - 1 and line[b + 1]:
+                b += 1
+            m = k
+            while m < len(cols) and cols[m] <= b:    # the window's pixels of this run
+                m += 1
+            if a > 0 and b < w - 1 and b - a <= lim_c:
+                out.append((row, cols[k]))
+            else:
+                out.extend((row, c) for c in cols[k:m])
+            k = m
     return out
 
 
