@@ -208,25 +208,35 @@ class CellMarkers:
         self.diameter = float(diameter_frame)
         self.brightness = brightness
         self.marker_names = tuple(f"m{i}" for i in range(n))
-        r0, r1, c0, c1 = self.region
+        centres, amps, self.fits = self.cells(n, self.region, self.diameter)
+        rng = np.random.default_rng([seed, n, *self.region])
+        self._centre = np.array(centres)
+        self._amp = np.array(amps)
+        self._freq = rng.uniform(0.35, 0.9, size=(n, 2))
+        self._phase = rng.uniform(0, 2 * math.pi, size=(n, 2))
+
+    @staticmethod
+    def cells(n: int, region: tuple[int, int, int, int],
+              diameter_frame: float = PICTURE_HEIGHT_LINES / MARKER_FRACTION
+              ) -> tuple[list, list, bool]:
+        """The cells' centres and the paths' amplitudes, (field line, pixel) for each marker,
+        and whether the cells hold the markers apart (``fits``): geometry alone."""
+        r0, r1, c0, c1 = (int(v) for v in region)
         grid_r = math.ceil(math.sqrt(n * (r1 - r0) / max(c1 - c0, 1) * 1.5))
         grid_r = max(1, min(n, grid_r))
         grid_c = math.ceil(n / grid_r)
         cell_h = (r1 - r0) / grid_r          # field lines
         cell_w = (c1 - c0) / grid_c          # pixels
-        rad_r = self.diameter / 4            # marker radius in field lines
-        rad_c = self.diameter * PIXEL_ASPECT / 2
-        rng = np.random.default_rng([seed, n, *self.region])
+        rad_r = float(diameter_frame) / 4    # marker radius in field lines
+        rad_c = float(diameter_frame) * PIXEL_ASPECT / 2
         centres, amps = [], []
         for i in range(n):
             gr, gc = divmod(i, grid_c)
             centres.append((r0 + (gr + 0.5) * cell_h, c0 + (gc + 0.5) * cell_w))
             amps.append((max(0.0, cell_h / 2 - 1.5 * rad_r), max(0.0, cell_w / 2 - 1.5 * rad_c)))
-        self._centre = np.array(centres)
-        self._amp = np.array(amps)
-        self._freq = rng.uniform(0.35, 0.9, size=(n, 2))
-        self._phase = rng.uniform(0, 2 * math.pi, size=(n, 2))
-        self.fits = bool((self._amp >= 0).all() and cell_h >= 3 * rad_r and cell_w >= 3 * rad_c)
+        fits = all(a >= 0 and b >= 0 for a, b in amps) and cell_h >= 3 * rad_r \
+            and cell_w >= 3 * rad_c
+        return centres, amps, bool(fits)
 
     def markers(self, t_ns):
         import numpy as np
@@ -349,7 +359,7 @@ def smallest_fraction(n: int) -> float:
 
     Geometry alone, asked for again and again by the bisections: kept once computed."""
     a = 0.001
-    while a < 1 and not CellMarkers(n, region_for(a)).fits:
+    while a < 1 and not CellMarkers.cells(n, region_for(a))[2]:
         a += 0.001
     return a
 
