@@ -278,6 +278,31 @@ def cog_centre(port, row: int, col: int, diameter_rows: float = DEFAULT_DIAMETER
 def _cog_reference(port, row: int, col: int, limits: tuple, clip: bool) -> Chords:
     """:func:`cog_centre`'s rule with the white pixels and the object in Python sets (the
     reference; ``limits`` from :func:`cog_box_limits`)."""
+    return _cog_grow(port, row, col, limits, clip, _SetFill())
+
+
+def _cog_compiled(port, row: int, col: int, limits: tuple, clip: bool, grow) -> Chords:
+    """:func:`cog_centre`'s rule with the object kept by the compiled fill ``grow``
+    (:mod:`fir.cog_fill`): the same reads and charges as :func:`_cog_reference`, in the same
+    order, and the same result."""
+    return _cog_grow(port, row, col, limits, clip, _ArrayFill(grow, row, col, limits))
+
+
+def _box_points(r0: int, r1: int, c0: int, c1: int) -> tuple[np.ndarray, np.ndarray]:
+    """Every (row, col) of the box, row by row: ``np.mgrid[r0:r1 + 1, c0:c1 + 1]`` flattened,
+    built without mgrid's index machinery where the box is not empty."""
+    if r1 < r0 or c1 < c0:     # a box clipped away (P off the picture): as mgrid does
+        rr, cc = np.mgrid[r0:r1 + 1, c0:c1 + 1]
+        return rr.ravel(), cc.ravel()
+    rr = np.arange(r0, r1 + 1).repeat(c1 - c0 + 1)
+    cc = np.empty((r1 - r0 + 1, c1 - c0 + 1), np.int64)
+    cc[:] = np.arange(c0, c1 + 1)
+    return rr, cc.ravel()
+
+
+def _cog_grow(port, row: int, col: int, limits: tuple, clip: bool, obj) -> Chords:
+    """The reads, charges and growth of :func:`cog_centre`, with P's image kept by ``obj``
+    (a :class:`_SetFill` or an :class:`_ArrayFill`)."""
     hr, hc, max_r, max_c = limits
     r0, r1, c0, c1 = row - hr, row + hr, col - hc, col + hc
     h = w = 0
@@ -286,17 +311,11 @@ def _cog_reference(port, row: int, col: int, limits: tuple, clip: bool) -> Chord
         port.charge("bounds_check", 1)
         r0, r1, c0, c1 = max(r0, 0), min(r1, h - 1), max(c0, 0), min(c1, w - 1)
     read = port.read
-    rr, cc = np.mgrid[r0:r1 + 1, c0:c1 + 1]
-    rr = rr.ravel()
-    cc = cc.ravel()
-    got = read(rr, cc, op="cog_pixel")
-    # white pixels read and not (yet) found to belong to P's image
-    white = set(zip(rr[got].tolist(), cc[got].tolist()))
-    obj = _Object()
-    if (row, col) in white:
-        white.discard((row, col))
-        obj.fill([(row, col)], white)
-    open_ = [True, True, True, True]   # top, bottom, left, right may still grow
+    rr, cc = _box_points(r0, r1, c0, c1)
+    obj.start(rr, cc, read(rr, cc, op="cog_pixel"), row, col)
+    # top, bottom, left, right may still grow; with no object (P not white) none does: no
+    # border can hold one of its pixels, and none joins later
+    open_ = [obj.n > 0] * 4
     cut = False
     while True:
         grew = False
@@ -304,7 +323,7 @@ def _cog_reference(port, row: int, col: int, limits: tuple, clip: bool) -> Chord
             if not open_[side]:
                 continue
             edge = (r0, r1, c0, c1)[side]
-            if not (obj.rows.get(edge) if side < 2 else obj.cols.get(edge)):
+            if not obj.on_border(side < 2, edge):
                 continue
             if (r1 - r0 + 1 >= max_r) if side < 2 else (c1 - c0 + 1 >= max_c):
                 open_[side] = False
@@ -331,9 +350,7 @@ def _cog_reference(port, row: int, col: int, limits: tuple, clip: bool) -> Chord
                 c0 = new
             else:
                 c1 = new
-            line = list(zip(lr[got].tolist(), lc[got].tolist()))
-            white.update(line)
-            obj.fill([p for p in line if obj.touches(p)], white)
+            obj.add(lr, lc, got)
             grew = True
         if not grew:
             break
@@ -342,89 +359,79 @@ def _cog_reference(port, row: int, col: int, limits: tuple, clip: bool) -> Chord
                   row, col, max_r, max_c)
     if not obj.n:  # cannot happen for a white P, but a port may disagree
         return Chords(float(row), float(col), 0, 0)
-    return Chords(obj.sum_r / obj.n, obj.sum_c / obj.n, max(obj.rows) - min(obj.rows) + 1,
-                  max(obj.cols) - min(obj.cols) + 1)
+    return obj.centre()
 
 
-def _cog_compiled(port, row: int, col: int, limits: tuple, clip: bool, grow) -> Chords:
-    """:func:`cog_centre`'s rule with the object kept by the compiled fill ``grow``
-    (:mod:`fir.cog_fill`): the same reads and charges as :func:`_cog_reference`, in the same
-    order, and the same result."""
-    hr, hc, max_r, max_c = limits
-    r0, r1, c0, c1 = row - hr, row + hr, col - hc, col + hc
-    h = w = 0
-    if clip:
-        h, w = port.shape
-        port.charge("bounds_check", 1)
-        r0, r1, c0, c1 = max(r0, 0), min(r1, h - 1), max(c0, 0), min(c1, w - 1)
-    read = port.read
-    # the reference's np.mgrid box, row by row, built without mgrid's index machinery
-    if r1 >= r0 and c1 >= c0:
-        rr = np.arange(r0, r1 + 1).repeat(c1 - c0 + 1)
-        cc = np.empty((r1 - r0 + 1, c1 - c0 + 1), np.int64)
-        cc[:] = np.arange(c0, c1 + 1)
-        cc = cc.ravel()
-    else:   # a box clipped away (P off the picture): built, or refused, as the reference does
-        rr, cc = np.mgrid[r0:r1 + 1, c0:c1 + 1]
-        rr = rr.ravel()
-        cc = cc.ravel()
-    got = read(rr, cc, op="cog_pixel")
-    # P is at index (max_r, max_c) of the state: a box of at most max_r x max_c holding P
-    # keeps a border of unread pixels inside it
-    state, rcnt, ccnt, acc, stack, pr, pc = new_fill_state(max_r, max_c)
-    orow, ocol = row - pr, col - pc
-    grow(state, rcnt, ccnt, acc, stack, rr, cc, got, orow, ocol, pr, pc)
-    # no object (P not white): no border holds one of its pixels, so no side grows (and a
-    # box clipped away from an off-picture P need not lie in the state)
-    open_ = [bool(acc[2])] * 4         # top, bottom, left, right may still grow
-    cut = False
-    while True:
-        grew = False
-        for side in range(4):
-            if not open_[side]:
-                continue
-            edge = (r0, r1, c0, c1)[side]
-            if not (rcnt[edge - orow] if side < 2 else ccnt[edge - ocol]):
-                continue
-            if (r1 - r0 + 1 >= max_r) if side < 2 else (c1 - c0 + 1 >= max_c):
-                open_[side] = False
-                cut = True
-                continue
-            if clip:
-                port.charge("bounds_check", 1)
-                if edge == (0, h - 1, 0, w - 1)[side]:
-                    open_[side] = False
-                    continue
-            new = edge - 1 if side in (0, 2) else edge + 1
-            if side < 2:
-                lc = np.arange(c0, c1 + 1)
-                lr = np.full(len(lc), new)
-            else:
-                lr = np.arange(r0, r1 + 1)
-                lc = np.full(len(lr), new)
-            got = read(lr, lc, op="cog_pixel")
-            if side == 0:
-                r0 = new
-            elif side == 1:
-                r1 = new
-            elif side == 2:
-                c0 = new
-            else:
-                c1 = new
-            grow(state, rcnt, ccnt, acc, stack, lr, lc, got, orow, ocol, -1, -1)
-            grew = True
-        if not grew:
-            break
-    if cut:
-        log.debug("centre of gravity at (%d, %d): white image cut off at the %d x %d box limit",
-                  row, col, max_r, max_c)
-    n = int(acc[2])
-    if not n:  # cannot happen for a white P, but a port may disagree
-        return Chords(float(row), float(col), 0, 0)
-    lines = np.flatnonzero(rcnt)
-    columns = np.flatnonzero(ccnt)
-    return Chords(int(acc[0]) / n, int(acc[1]) / n, int(lines[-1] - lines[0]) + 1,
-                  int(columns[-1] - columns[0]) + 1)
+class _SetFill:
+    """P's image for :func:`_cog_grow` in Python sets: the white pixels read and not (yet)
+    found to belong to it, and the image itself (an :class:`_Object`); the reference."""
+
+    def __init__(self) -> None:
+        self.white: set[tuple[int, int]] = set()
+        self.obj = _Object()
+
+    @property
+    def n(self) -> int:
+        return self.obj.n
+
+    def start(self, rr, cc, got, row: int, col: int) -> None:
+        """The starting box's answers: the image is the fill from P if P is white."""
+        self.white = white = set(zip(rr[got].tolist(), cc[got].tolist()))
+        if (row, col) in white:
+            white.discard((row, col))
+            self.obj.fill([(row, col)], white)
+
+    def on_border(self, is_line: bool, edge: int) -> bool:
+        """Whether the image has a pixel on line (``is_line``) or column ``edge``."""
+        return bool((self.obj.rows if is_line else self.obj.cols).get(edge))
+
+    def add(self, lr, lc, got) -> None:
+        """A new line's answers: the image grows over the white pixels touching it."""
+        line = list(zip(lr[got].tolist(), lc[got].tolist()))
+        self.white.update(line)
+        obj = self.obj
+        obj.fill([p for p in line if obj.touches(p)], self.white)
+
+    def centre(self) -> Chords:
+        o = self.obj
+        return Chords(o.sum_r / o.n, o.sum_c / o.n, max(o.rows) - min(o.rows) + 1,
+                      max(o.cols) - min(o.cols) + 1)
+
+
+class _ArrayFill:
+    """P's image for :func:`_cog_grow` in the arrays of :mod:`fir.cog_fill`, extended by its
+    compiled fill ``grow``: the same pixels as :class:`_SetFill` after every read."""
+
+    def __init__(self, grow, row: int, col: int, limits: tuple) -> None:
+        _, _, max_r, max_c = limits
+        # P is at index (max_r, max_c): a box of at most max_r x max_c that holds P keeps a
+        # border of unread pixels inside the state
+        (self.state, self.rcnt, self.ccnt, self.acc, self.stack, self.pr,
+         self.pc) = new_fill_state(max_r, max_c)
+        self.orow, self.ocol = row - self.pr, col - self.pc
+        self.grow = grow
+
+    @property
+    def n(self) -> int:
+        return int(self.acc[2])
+
+    def start(self, rr, cc, got, row: int, col: int) -> None:
+        self.grow(self.state, self.rcnt, self.ccnt, self.acc, self.stack, rr, cc, got,
+                  self.orow, self.ocol, self.pr, self.pc)
+
+    def on_border(self, is_line: bool, edge: int) -> bool:
+        return bool(self.rcnt[edge - self.orow] if is_line else self.ccnt[edge - self.ocol])
+
+    def add(self, lr, lc, got) -> None:
+        self.grow(self.state, self.rcnt, self.ccnt, self.acc, self.stack, lr, lc, got,
+                  self.orow, self.ocol, -1, -1)
+
+    def centre(self) -> Chords:
+        n = int(self.acc[2])
+        lines = np.flatnonzero(self.rcnt)
+        columns = np.flatnonzero(self.ccnt)
+        return Chords(int(self.acc[0]) / n, int(self.acc[1]) / n, int(lines[-1] - lines[0]) + 1,
+                      int(columns[-1] - columns[0]) + 1)
 
 
 class _Object:
