@@ -550,22 +550,21 @@ def swept_fraction(records, names, diameter_rows: float, diameter_cols: float) -
 
     cover = np.zeros((FIELD_ROWS, FIELD_COLS), bool)
     rr, cc = diameter_rows / 2, diameter_cols / 2
-    dy = np.arange(-math.ceil(rr), math.ceil(rr) + 1)[:, None]
-    dx = np.arange(-math.ceil(cc), math.ceil(cc) + 1)[None, :]
-    lo_r, lo_c, hi_r, hi_c = FIELD_ROWS, FIELD_COLS, -1, -1
-    for rec in records:
-        for nm in names:
-            t = rec.truth.get(nm)
-            if t is None:
-                continue
-            r, c = int(round(t[0])), int(round(t[1]))
-            ys, xs = r + dy, c + dx
-            inside = ((ys - t[0]) / rr) ** 2 + ((xs - t[1]) / cc) ** 2 <= 1
-            ys, xs = np.broadcast_arrays(ys, xs)
-            ok = inside & (ys >= 0) & (ys < FIELD_ROWS) & (xs >= 0) & (xs < FIELD_COLS)
-            cover[ys[ok], xs[ok]] = True
-            lo_r, hi_r = min(lo_r, t[0] - rr), max(hi_r, t[0] + rr)
-            lo_c, hi_c = min(lo_c, t[1] - cc), max(hi_c, t[1] + cc)
+    dy = np.arange(-math.ceil(rr), math.ceil(rr) + 1)[None, :, None]
+    dx = np.arange(-math.ceil(cc), math.ceil(cc) + 1)[None, None, :]
+    # every visible true centre of the run, as (n, 1, 1) arrays: all ellipses drawn at once
+    t = np.array([rec.truth[nm] for rec in records for nm in names
+                  if rec.truth.get(nm) is not None], dtype=float).reshape(-1, 2)
+    if not len(t):
+        return 0.0, 0.0
+    t_r, t_c = t[:, 0, None, None], t[:, 1, None, None]
+    ys, xs = np.rint(t_r).astype(np.int64) + dy, np.rint(t_c).astype(np.int64) + dx
+    inside = ((ys - t_r) / rr) ** 2 + ((xs - t_c) / cc) ** 2 <= 1
+    ys, xs = np.broadcast_arrays(ys, xs)
+    ok = inside & (ys >= 0) & (ys < FIELD_ROWS) & (xs >= 0) & (xs < FIELD_COLS)
+    cover[ys[ok], xs[ok]] = True
+    lo_r, hi_r = min(FIELD_ROWS, float((t[:, 0] - rr).min())), max(-1, float((t[:, 0] + rr).max()))
+    lo_c, hi_c = min(FIELD_COLS, float((t[:, 1] - cc).min())), max(-1, float((t[:, 1] + cc).max()))
     box = max(0.0, min(hi_r, FIELD_ROWS) - max(lo_r, 0)) * max(0.0, min(hi_c, FIELD_COLS) - max(lo_c, 0))
     return float(cover.mean()), box / (FIELD_ROWS * FIELD_COLS)
 
