@@ -4,6 +4,7 @@ import math
 
 import numpy as np
 import pytest
+from hypothesis import given, settings, strategies as st
 
 from fir.lattice import Lattice
 from fir.matrix import Rectangle, build_matrix
@@ -55,6 +56,33 @@ def test_marker_between_four_points_is_missed():
     centre7 = np.array([[100 + 3.5, 200 + 4.0]])
     img7 = spacing.digitise_markers(centre7)
     assert not spacing.lattice_misses(img7, centre7, lat7, np.array([[100, 200]]))[0]
+
+
+def _misses_or_error(f, *args):
+    try:
+        return f(*args).tolist()
+    except IndexError as exc:
+        return ("IndexError", str(exc))
+
+
+@settings(max_examples=150, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1), n=st.integers(1, 12), row_step=st.integers(1, 12),
+       col_step=st.integers(1, 14), shear=st.integers(0, 13), near_edge=st.booleans(),
+       grid=st.sampled_from([1, 2, 4, 2**30]))
+def test_lattice_misses_all_at_once_is_the_scan_marker_by_marker(seed, n, row_step, col_step,
+                                                                 shear, near_edge, grid):
+    """The markers' boxes read all at once give the per-marker scans' answers, and the same
+    error where a box reaches off the picture before a white point."""
+    rng = np.random.default_rng(seed)
+    lat = Lattice(row_step, col_step, shear)
+    lo, hi = ((-3.0, 259.0), (-3.0, 387.0)) if near_edge else ((20.0, 236.0), (20.0, 364.0))
+    centres = np.stack([rng.uniform(*lo, n), rng.uniform(*hi, n)], axis=1)
+    centres = np.round(centres * grid) / grid       # boxes' edges on whole pixels too
+    img = spacing.digitise_markers(np.clip(centres, 8, [248, 376]))
+    img[rng.random(img.shape) < 0.01] = 255                      # some white off the markers
+    origins = np.stack([rng.integers(0, row_step, n), rng.integers(0, col_step, n)], axis=1)
+    assert (_misses_or_error(spacing.lattice_misses, img, centres, lat, origins)
+            == _misses_or_error(spacing._scanned_misses, img, centres, lat, origins))
 
 
 def test_continuous_model_limits():
@@ -238,6 +266,47 @@ def test_pixel_centre_exact_for_untilted_marker_on_pixel_centre():
     c = np.array([[100.0, 200.0]])
     e = rotation.pixel_errors(0.0, 0.0, c)
     assert e[0] <= 1.0 / spacing.MARKER_FRAME_LINES + 1e-9
+
+
+@settings(max_examples=30, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1), tilt=st.floats(0, 70), axis=st.floats(0, 90),
+       noise=st.sampled_from([0.0, 0.02, 0.1]), bars=st.integers(0, 8))
+def test_chord_errors_from_one_pixel_a_run_are_those_from_every_pixel(seed, tilt, axis, noise,
+                                                                      bars):
+    """Finding the centre once for each short closed run gives every marker the worst error
+    found from every one of its pixels, on tilted markers with noise and long bars."""
+    rng = np.random.default_rng(seed)
+    tiles = np.asarray(spacing.tile_centres(), dtype=float)
+    edge = tiles[(tiles[:, 1] < 40) | (tiles[:, 1] > 344)]     # windows near the side edges
+    centres = np.concatenate([tiles[rng.choice(len(tiles), 3, replace=False)],
+                              edge[rng.choice(len(edge), 1)]]) + rng.uniform(0.0, 1.0, (4, 2))
+    img = spacing.digitise_markers(centres, tilt, axis)
+    img[rng.random(img.shape) < noise] = 255
+    for _ in range(bars):       # runs up to past the run limit through a window, some to an edge
+        k = int(rng.integers(0, 4))
+        r, c = int(centres[k, 0]) + int(rng.integers(-20, 21)), int(centres[k, 1])
+        img[r, max(c - int(rng.integers(0, 40)), 0):c + int(rng.integers(0, 40))] = 255
+
+    def worst(every_pixel):
+        try:
+            return rotation._worst_errors(img, centres, every_pixel).tolist()
+        except IndexError as exc:               # a chord run off the picture
+            return ("IndexError", str(exc))
+
+    assert worst(False) == worst(True)
+
+
+def test_chord_errors_of_a_run_longer_than_the_limit_from_every_pixel():
+    """A closed run longer than the horizontal run limit is followed from each of its pixels:
+    its worst chord centre is one no single pixel of it gives."""
+    c = np.array([[100.3, 200.6]])
+    img = spacing.digitise_markers(c)
+    img[115, 185:225] = 255                     # 40 pixels, black at both ends; the limit is 24
+    every = rotation._worst_errors(img, c, every_pixel=True)
+    assert rotation._worst_errors(img, c).tolist() == every.tolist()
+    img[115, 185:205] = 0                       # the 20 pixels left share their chords
+    assert rotation._worst_errors(img, c).tolist() == rotation._worst_errors(
+        img, c, every_pixel=True).tolist()
 
 
 def test_bad_angles_refused():

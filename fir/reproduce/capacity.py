@@ -208,25 +208,35 @@ class CellMarkers:
         self.diameter = float(diameter_frame)
         self.brightness = brightness
         self.marker_names = tuple(f"m{i}" for i in range(n))
-        r0, r1, c0, c1 = self.region
+        centres, amps, self.fits = self.cells(n, self.region, self.diameter)
+        rng = np.random.default_rng([seed, n, *self.region])
+        self._centre = np.array(centres)
+        self._amp = np.array(amps)
+        self._freq = rng.uniform(0.35, 0.9, size=(n, 2))
+        self._phase = rng.uniform(0, 2 * math.pi, size=(n, 2))
+
+    @staticmethod
+    def cells(n: int, region: tuple[int, int, int, int],
+              diameter_frame: float = PICTURE_HEIGHT_LINES / MARKER_FRACTION
+              ) -> tuple[list, list, bool]:
+        """The cells' centres and the paths' amplitudes, (field line, pixel) for each marker,
+        and whether the cells hold the markers apart (``fits``): geometry alone."""
+        r0, r1, c0, c1 = (int(v) for v in region)
         grid_r = math.ceil(math.sqrt(n * (r1 - r0) / max(c1 - c0, 1) * 1.5))
         grid_r = max(1, min(n, grid_r))
         grid_c = math.ceil(n / grid_r)
         cell_h = (r1 - r0) / grid_r          # field lines
         cell_w = (c1 - c0) / grid_c          # pixels
-        rad_r = self.diameter / 4            # marker radius in field lines
-        rad_c = self.diameter * PIXEL_ASPECT / 2
-        rng = np.random.default_rng([seed, n, *self.region])
+        rad_r = float(diameter_frame) / 4    # marker radius in field lines
+        rad_c = float(diameter_frame) * PIXEL_ASPECT / 2
         centres, amps = [], []
         for i in range(n):
             gr, gc = divmod(i, grid_c)
             centres.append((r0 + (gr + 0.5) * cell_h, c0 + (gc + 0.5) * cell_w))
             amps.append((max(0.0, cell_h / 2 - 1.5 * rad_r), max(0.0, cell_w / 2 - 1.5 * rad_c)))
-        self._centre = np.array(centres)
-        self._amp = np.array(amps)
-        self._freq = rng.uniform(0.35, 0.9, size=(n, 2))
-        self._phase = rng.uniform(0, 2 * math.pi, size=(n, 2))
-        self.fits = bool((self._amp >= 0).all() and cell_h >= 3 * rad_r and cell_w >= 3 * rad_c)
+        fits = all(a >= 0 and b >= 0 for a, b in amps) and cell_h >= 3 * rad_r \
+            and cell_w >= 3 * rad_c
+        return centres, amps, bool(fits)
 
     def markers(self, t_ns):
         import numpy as np
@@ -349,7 +359,7 @@ def smallest_fraction(n: int) -> float:
 
     Geometry alone, asked for again and again by the bisections: kept once computed."""
     a = 0.001
-    while a < 1 and not CellMarkers(n, region_for(a)).fits:
+    while a < 1 and not CellMarkers.cells(n, region_for(a))[2]:
         a += 0.001
     return a
 
@@ -540,22 +550,21 @@ def swept_fraction(records, names, diameter_rows: float, diameter_cols: float) -
 
     cover = np.zeros((FIELD_ROWS, FIELD_COLS), bool)
     rr, cc = diameter_rows / 2, diameter_cols / 2
-    dy = np.arange(-math.ceil(rr), math.ceil(rr) + 1)[:, None]
-    dx = np.arange(-math.ceil(cc), math.ceil(cc) + 1)[None, :]
-    lo_r, lo_c, hi_r, hi_c = FIELD_ROWS, FIELD_COLS, -1, -1
-    for rec in records:
-        for nm in names:
-            t = rec.truth.get(nm)
-            if t is None:
-                continue
-            r, c = int(round(t[0])), int(round(t[1]))
-            ys, xs = r + dy, c + dx
-            inside = ((ys - t[0]) / rr) ** 2 + ((xs - t[1]) / cc) ** 2 <= 1
-            ys, xs = np.broadcast_arrays(ys, xs)
-            ok = inside & (ys >= 0) & (ys < FIELD_ROWS) & (xs >= 0) & (xs < FIELD_COLS)
-            cover[ys[ok], xs[ok]] = True
-            lo_r, hi_r = min(lo_r, t[0] - rr), max(hi_r, t[0] + rr)
-            lo_c, hi_c = min(lo_c, t[1] - cc), max(hi_c, t[1] + cc)
+    dy = np.arange(-math.ceil(rr), math.ceil(rr) + 1)[None, :, None]
+    dx = np.arange(-math.ceil(cc), math.ceil(cc) + 1)[None, None, :]
+    # every visible true centre of the run, as (n, 1, 1) arrays: all ellipses drawn at once
+    t = np.array([rec.truth[nm] for rec in records for nm in names
+                  if rec.truth.get(nm) is not None], dtype=float).reshape(-1, 2)
+    if not len(t):
+        return 0.0, 0.0
+    t_r, t_c = t[:, 0, None, None], t[:, 1, None, None]
+    ys, xs = np.rint(t_r).astype(np.int64) + dy, np.rint(t_c).astype(np.int64) + dx
+    inside = ((ys - t_r) / rr) ** 2 + ((xs - t_c) / cc) ** 2 <= 1
+    ys, xs = np.broadcast_arrays(ys, xs)
+    ok = inside & (ys >= 0) & (ys < FIELD_ROWS) & (xs >= 0) & (xs < FIELD_COLS)
+    cover[ys[ok], xs[ok]] = True
+    lo_r, hi_r = min(FIELD_ROWS, float((t[:, 0] - rr).min())), max(-1, float((t[:, 0] + rr).max()))
+    lo_c, hi_c = min(FIELD_COLS, float((t[:, 1] - cc).min())), max(-1, float((t[:, 1] + cc).max()))
     box = max(0.0, min(hi_r, FIELD_ROWS) - max(lo_r, 0)) * max(0.0, min(hi_c, FIELD_COLS) - max(lo_c, 0))
     return float(cover.mean()), box / (FIELD_ROWS * FIELD_COLS)
 
