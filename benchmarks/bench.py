@@ -84,7 +84,7 @@ from vme_sim.replay import replay
 from vme_sim.rig import Rig, RunSummary
 from vme_sim.scene.gait import GaitParams, GaitScene
 from vme_sim.scene.trace import TraceScene
-from vme_sim.video import FIELDS_PER_S, FIELD_NS, field_start_ns
+from vme_sim.video import FIELDS_PER_S, FIELD_NS
 
 from fir import burst
 from fir.batch import run_batch

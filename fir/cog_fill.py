@@ -126,7 +126,7 @@ def kernel():
     None without numba or with ``FIR_COMPILED=0``: :func:`fir.centre.cog_centre` then runs
     its reference.
     """
-    global _KERNEL, _TRIED
+    global _TRIED
     if not _TRIED:
         _TRIED = True
         if not _ENABLED:

@@ -30,7 +30,6 @@ import numpy as np
 
 from .camera import AnalogField, Camera, _store
 from .framestore import field_image
-from .video import FIELD_COLS, FIELD_ROWS
 from .files import read_npy
 
 __all__ = ["Digimax", "threshold_lut", "check_lut", "load_lut", "adc", "white_from",

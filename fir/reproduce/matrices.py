@@ -49,7 +49,6 @@ from vme_sim.video import FIELD_NS, FIELD_ROWS, row_written_ns
 from .. import plan as _plan_mod
 from ..check import worst_case_counts
 from ..lattice import FIELD_ASPECT
-from ..matrix import Arc, Rectangle, Triangle, build_matrix
 from ..plan import Plan, load_plan, parse_plan
 from ..port import ArrayPort
 from ..search import run_plan
@@ -470,7 +469,7 @@ def _fig7(ctx: Context, hp: dict, gf: GaitFields, costs: CostTable) -> str:
 
     name = "matrices_fig7.png"
     j = 0
-    img, tr = gf.images[j], gf.truth[j]
+    img = gf.images[j]
     fig, axes = plt.subplots(1, 2, figsize=(9.6, 5.0), sharex=True, sharey=True)
     for ax, key, title in ((axes[0], "big", "(a) one big matrix"),
                            (axes[1], "helper", "(b) via a helper marker")):

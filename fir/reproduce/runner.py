@@ -38,7 +38,6 @@ from vme_sim.costs import OPERATIONS, CostTable
 from vme_sim.files import atomic_path
 from vme_sim.video import FIELD_NS
 
-from .claims import Claim
 from .context import Context
 from .film import Film
 from .plans import plan_table

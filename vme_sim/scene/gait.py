@@ -348,7 +348,6 @@ class GaitScene:
     # -- the leg on the phase grid ----------------------------------------------
     def _links(self, hip, knee, ankle):
         """Unit vectors: thigh and shank pointing down the link, foot forward along the sole."""
-        p = self._p
         ts = hip - knee
         beta = ts + ankle
         return (np.sin(hip), -np.cos(hip)), (np.sin(ts), -np.cos(ts)), (np.cos(beta), np.sin(beta))

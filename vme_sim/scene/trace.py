@@ -58,7 +58,7 @@ import math
 import os
 import zipfile
 import zlib
-from dataclasses import dataclass, fields as dc_fields
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
