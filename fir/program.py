@@ -231,18 +231,25 @@ class FieldBurst:
 
     def result(self) -> dict:
         """The program's output for the field last run (as :meth:`FirProgram._output` makes it)."""
+        # plain loops, not comprehensions: on Python 3.11 each comprehension is a call of its own
         o, k = self._o, self._k
         cen, cstate = self._lay._work[:2]
         cs = cstate.tolist()
         cn = cen.tolist()
-        rep = self._reported
-        return {"strategy": self._strategy,
-                "centres": {nm: cn[j] if cs[j] == 2 else None for nm, j in rep},
-                "failed": None,
-                "missing": [nm for nm, j in rep if cs[j] != 2],
-                "markers": {nm: {"probes": p, "reads": r}
-                            for nm, p, r in zip(self._names, o[4:4 + k], o[4 + k:]) if p >= 0}}
-
+        centres = {}
+        missing = []
+        for nm, j in self._reported:
+            if cs[j] == 2:
+                centres[nm] = cn[j]
+            else:
+                centres[nm] = None
+                missing.append(nm)
+        markers = {}
+        for nm, p, r in zip(self._names, o[4:4 + k], o[4 + k:]):
+            if p >= 0:
+                markers[nm] = {"probes": p, "reads": r}
+        return {"strategy": self._strategy, "centres": centres, "failed": None,
+                "missing": missing, "markers": markers}
 
 def find_markers(image: np.ndarray, plan: "Plan | str" = "gait6") -> dict:
     """Run a plan once on a plain numpy field (non-zero = white) and return the result dict.

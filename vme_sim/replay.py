@@ -75,6 +75,9 @@ from .video import FIELD_COLS, FIELD_NS, FIELD_ROWS, field_start_ns, row_written
 
 __all__ = ["Replay", "replay"]
 
+_SHAPE = (FIELD_ROWS, FIELD_COLS)
+_UINT8 = np.dtype(np.uint8)
+
 
 @dataclass(frozen=True, eq=False)
 class Replay:
@@ -141,6 +144,8 @@ def _check(fields, costs, overrun, deadline="policy") -> tuple[list, CostTable]:
         return fields, costs
     out = list(fields)
     for k, f in enumerate(out):
+        if f.__class__ is np.ndarray and f.dtype is _UINT8 and f.shape == _SHAPE:
+            continue                                  # the usual field, checked at once
         if not isinstance(f, np.ndarray) or f.shape != (FIELD_ROWS, FIELD_COLS) \
                 or f.dtype != np.uint8:
             raise ValueError(f"fields[{k}] must be a uint8 array of shape "
@@ -165,6 +170,7 @@ class _FieldByField:
         self.program = program
         self.overrun = overrun
         self.fields = fields
+        self.n = len(fields)
         self.ahead = 2 if deadline == "race" else 0     # fields written before an analysis
         prepare = getattr(program, "burst", None)
         self.work = prepare((FIELD_ROWS, FIELD_COLS)) if callable(prepare) else None
@@ -178,12 +184,19 @@ class _FieldByField:
 
     def run(self, k: int, not_before_ns: int = 0) -> tuple:
         """Field ``k``: ``(result, start, elapsed, probes, reads, torn, deadline_hit)``."""
-        if self.fs.next_field <= k + self.ahead:
-            self.write_to(k + self.ahead)
+        fs = self.fs
+        due = k + self.ahead
+        nxt = fs.next_field
+        if nxt <= due:
+            if nxt == due and due < self.n:     # the usual case: one field due
+                fs.write(due, self.fields[due])
+            else:
+                self.write_to(due)
         clock = self.clock
         t0 = k * FIELD_NS                                  # field_start_ns(k)
         deadline = t0 + 2 * FIELD_NS
-        start = clock.advance_to(max(t0 + FIELD_NS, not_before_ns))
+        start = t0 + FIELD_NS
+        start = clock.advance_to(start if start >= not_before_ns else not_before_ns)
         port = self.port
         if port is None:
             port = self.host.port(k & 1, k & 1, k, deadline, self.overrun)
