@@ -149,15 +149,24 @@ class Layout:
         for a in (ints, floats, self.points, self.markers, self.excludes, first):
             a.setflags(write=False)
         k = len(names)
+        # the same description packed for one field's call (_field_kernel): the int arrays in
+        # one, after their lengths; numba unboxes each array argument of a call anew
+        packed = np.concatenate(([len(ints), self.points.shape[1], len(self.markers),
+                                  len(self.excludes)], ints, self.points.reshape(-1),
+                                 self.markers, self.excludes)).astype(np.int64)
+        packed.setflags(write=False)
         # one field's output and work space, reused field after field (a burst runs to its
-        # end before the next begins: nothing else holds them); the counts and each marker's
-        # probes and reads are views of one array, read back with one tolist()
-        out = np.zeros(4 + 2 * k, np.int64)
-        self._work = (np.zeros((k, 2)), np.zeros(k, np.int8), out[4:4 + k], out[4 + k:],
-                      out[:4], np.zeros(_SCRATCH), np.zeros(64, np.int64), out)
+        # end before the next begins: nothing else holds them), as views of one float and one
+        # int array; the counts and each marker's probes and reads are read back with one
+        # tolist() of ``out``
+        work_f = np.zeros(2 * k + _SCRATCH)
+        work_i = np.zeros(4 + 2 * k + 64, np.int64)
+        out = work_i[:4 + 2 * k]
+        self._work = (work_f[:2 * k].reshape(k, 2), np.zeros(k, np.int8), out[4:4 + k],
+                      out[4 + k:], out[:4], work_f[2 * k:], work_i[4 + 2 * k:], out)
         # the kernel's arguments that are the same on every field: the layout, the work space
-        self._args = ((width, ints, floats, self.points, self.markers, self.excludes,
-                       self.lim_r, self.lim_c, self.aspect), self._work[:7])
+        self._args = (width, self.lim_r, self.lim_c, self.aspect, packed, floats, self._work[1],
+                      work_f, work_i)
 
     def run(self, field: np.ndarray, h: int, start: int = 0, first_reference=None,
             known: dict | None = None) -> list | None:
@@ -182,14 +191,13 @@ class Layout:
                     cstate[j] = 3
         fr = first_reference
         if fr is None:
-            args = (field, h) + self._args[0] + (start, False, 0.0, 0.0) + self._args[1]
+            args = (field, h, start, False, 0.0, 0.0) + self._args
         else:
-            args = (field, h) + self._args[0] + (start, True, float(fr[0]), float(fr[1])) \
-                + self._args[1]
+            args = (field, h, start, True, float(fr[0]), float(fr[1])) + self._args
         # every argument but the field's bytes (read-only or not) and the three whole numbers
         # has one type whatever the plan: the Layout's arrays are made alike
-        entry = _ENTRIES.get((field.flags.writeable, h.__class__, self.width.__class__,
-                              start.__class__))
+        entry = _ENTRIES.get((field.flags.writeable, h.__class__, start.__class__,
+                              self.width.__class__))
         if entry is None:
             entry = _entry(args)
         if entry(*args):
@@ -513,17 +521,47 @@ def _batch_kernel(fields, h, w, ints, floats, points, markers, excludes, lim_r, 
     return 0
 
 
+def _field_kernel(buf, h, start, has_first, first_r, first_c, w, lim_r, lim_c, aspect, packed,
+                  floats, cstate, work_f, work_i):
+    """:func:`_plan_kernel` on one field, its layout and work space given in a few arrays.
+
+    ``packed`` holds the lengths of ``ints``, of a row of ``points``, of
+    ``markers`` and ``excludes``, then those arrays one after the other (see
+    :class:`Layout`); ``work_f`` holds ``cen`` (k x 2) then ``scratch``,
+    ``work_i`` the counts (4), ``sp`` and ``sr`` (k each) then ``seg``.  The
+    views made here are what :func:`_plan_kernel` is given from Python too,
+    so the same machine code runs; only fewer arrays are unboxed a call.
+    """
+    n_ints = packed[0]
+    n_pts = packed[1]
+    n_mk = packed[2]
+    n_ex = packed[3]
+    a = 4
+    ints = packed[a:a + n_ints]
+    a += n_ints
+    points = packed[a:a + 3 * n_pts].reshape(3, n_pts)
+    a += 3 * n_pts
+    markers = packed[a:a + n_mk]
+    a += n_mk
+    excludes = packed[a:a + n_ex]
+    k = cstate.shape[0]
+    cen = work_f[:2 * k].reshape(k, 2)
+    return _plan_kernel(buf, h, w, ints, floats, points, markers, excludes, lim_r, lim_c, aspect,
+                        start, has_first, first_r, first_c, cen, cstate, work_i[4:4 + k],
+                        work_i[4 + k:4 + 2 * k], work_i[:4], work_f[2 * k:], work_i[4 + 2 * k:])
+
+
 _SCRATCH = 64 * 6 + 2
 
 
-_PLAN_KERNEL = _BATCH_KERNEL = None
+_PLAN_KERNEL = _BATCH_KERNEL = _FIELD_KERNEL = None
 _COMPILE_S: float | None = None
 
 
 def _kernels():
     """The compiled kernels (compiled, or loaded from numba's cache, on first use)."""
     global _PLAN_KERNEL, _BATCH_KERNEL, _COMPILE_S
-    if _PLAN_KERNEL is None:
+    if _FIELD_KERNEL is None:
         t0 = time.perf_counter()
         # imported here: the algorithm's modules load no emulator module until they compile
         from vme_sim.jit import compile_cached
@@ -531,12 +569,13 @@ def _kernels():
         # each kernel sees the compiled functions it calls through the module's globals
 
         def warm_up():
-            global _PLAN_KERNEL, _BATCH_KERNEL
-            _PLAN_KERNEL, _BATCH_KERNEL = g["_plan_kernel"], g["_batch_kernel"]
+            global _PLAN_KERNEL, _BATCH_KERNEL, _FIELD_KERNEL
+            _PLAN_KERNEL, _BATCH_KERNEL, _FIELD_KERNEL = g["_plan_kernel"], g["_batch_kernel"], \
+                g["_field_kernel"]
             _warm_up()
 
         compile_cached(_numba, g, ("_run", "_used", "_chord", "_chords", "_sq", "_plan_kernel",
-                                   "_batch_kernel"), warm_up)
+                                   "_batch_kernel", "_field_kernel"), warm_up)
         _COMPILE_S = time.perf_counter() - t0
     return _PLAN_KERNEL, _BATCH_KERNEL
 
@@ -551,15 +590,10 @@ def _warm_up() -> None:
     lay = Layout(plan, _ctx(plan), 16)
     bufs = np.zeros((1, 256), np.uint8)
     run_layout_batch(lay, bufs, 16, 16)
-    k = len(lay.names)
     fixed = bufs[0].copy()
     fixed.flags.writeable = False        # a stored field's snapshot: its own compiled version
     for field in (bufs[0], fixed):
-        _PLAN_KERNEL(field, 16, 16, lay.ints, lay.floats, lay.points, lay.markers, lay.excludes,
-                     lay.lim_r, lay.lim_c, lay.aspect, 0, False, 0.0, 0.0,
-                     np.zeros((k, 2)), np.zeros(k, np.int8), np.zeros(k, np.int64),
-                     np.zeros(k, np.int64), np.zeros(4, np.int64), np.zeros(_SCRATCH),
-                     np.zeros(64, np.int64))
+        _FIELD_KERNEL(field, 16, 0, False, 0.0, 0.0, *lay._args)
 
 
 _ENTRIES: dict = {}
@@ -569,19 +603,19 @@ _ENTRIES: dict = {}
 def _entry(args):
     """The plan kernel's machine code for the types of ``args`` (compiled or loaded if new).
 
-    numba's dispatcher types every argument on every call (the kernel has 22:
+    numba's dispatcher types every argument on every call (the kernel had 22:
     2.4 µs a call against 1.5 µs without, on the machine of docs/performance.md);
     its compiled function for those types (``entry_point``) takes the same
     arguments and runs the same code without that.  It is kept in
     ``_ENTRIES`` under what varies from call to call (see :meth:`Layout.run`);
     where numba offers no such function the dispatcher itself is used.
     """
-    k = _PLAN_KERNEL
+    k = _FIELD_KERNEL
     k.compile(tuple(k.typeof_pyval(a) for a in args))
     ov = k.overloads.get(tuple(k.typeof_pyval(a) for a in args))
     entry = getattr(ov, "entry_point", None) or k
-    field, h, w, start = args[0], args[1], args[2], args[11]
-    _ENTRIES[(field.flags.writeable, h.__class__, w.__class__, start.__class__)] = entry
+    field, h, start, w = args[0], args[1], args[2], args[6]
+    _ENTRIES[(field.flags.writeable, h.__class__, start.__class__, w.__class__)] = entry
     return entry
 
 
