@@ -131,6 +131,28 @@ def test_port_burst_is_snapshot_then_settle(seed, times, costs, probes, pixels, 
         assert not seen
 
 
+@settings(max_examples=40, deadline=None)
+@given(seed=st.integers(0, 50), before=st.integers(1, 4), probes=st.integers(0, 60),
+       pixels=st.integers(0, 80), centres=st.integers(0, 3))
+def test_port_burst_after_other_charges_adds_to_the_counts(seed, before, probes, pixels,
+                                                           centres):
+    """A burst on a port that has counted operations already adds its counts to them, as
+    snapshot() and settle() do."""
+    t0 = field_start_ns(1)
+    ops = ("probe", "pixel", "centre")
+    counts = [probes, pixels, centres]
+    a = _fresh_port(seed, CostTable(), "late", t0, field_start_ns(2), None)
+    b = _fresh_port(seed, CostTable(), "late", t0, field_start_ns(2), None)
+    for p in (a, b):
+        p.charge("probe", before)
+        p.charge("centre")
+    took = a.burst(_count_work(ops, counts, probes + pixels, []))
+    snap = b.snapshot()
+    assert took == (snap is not None and b.settle(dict(zip(ops, counts)), probes + pixels))
+    assert _port_state(a) == _port_state(b)
+    assert a.counts["probe"] == before + (probes if took else 0)
+
+
 def test_a_reset_port_is_a_new_port():
     """After any work, reset gives the state a new port of the same host would have."""
     a = _fresh_port(3, PIXEL_COSTS, "abandon", field_start_ns(1), field_start_ns(2), None)

@@ -76,6 +76,7 @@ Keemink, Hoek van Dijke and Snijders (1991), sections 2, 3.9 and 4.
 from __future__ import annotations
 
 from collections import Counter
+from operator import itemgetter, mul
 
 import numpy as np
 
@@ -105,6 +106,8 @@ _POINTS_MAX = 256
 """Point sets kept at most (the cache is emptied when full, bounding its memory)."""
 _NO_TIMEOUT = 1 << 62
 """The number of the next access that times out when none does."""
+_nonzero = itemgetter(1)
+"""An ``(op, count)`` pair's count: true when not zero."""
 
 
 class Counts(Counter):
@@ -1034,15 +1037,16 @@ class HostPort:
         if known[0] is not ops:             # a new list of operations: checked once
             known = self._burst_costs = (ops, tuple(self._cost_of(op) for op in ops))
         counts, reads = got
-        total = 0
-        for n, c in zip(counts, known[1]):
-            total += n * c
+        total = sum(map(mul, counts, known[1]))   # the first len(ops) counts at their costs
         if not self._settled(now, data, total, reads):
             return False
         mine = self.counts
-        for op, n in zip(ops, counts):
-            if n:
-                mine[op] = mine.get(op, 0) + n
+        if mine:
+            for op, n in zip(ops, counts):
+                if n:
+                    mine[op] = mine.get(op, 0) + n
+        else:           # nothing counted yet (a port just made or reset): the burst's counts
+            dict.update(mine, filter(_nonzero, zip(ops, counts)))     # the zeros left out
         return True
 
     def charge(self, op: str, count: int = 1) -> None:
