@@ -262,12 +262,12 @@ def replay(fields, program, costs: CostTable | None = None, overrun: str = "aban
     if work is None:
         run = _FieldByField(program, costs, overrun, fields, deadline).run
         outs = [run(k) for k in range(n)]
-        results = [o[0] for o in outs]
-        if n:
-            start, elapsed, probes, reads, torn = np.array([o[1:6] for o in outs],
-                                                            np.int64).T.copy()
-            hit = np.array([o[6] for o in outs], bool)
-        return Replay(results, start, elapsed, probes, reads, torn, hit, batched)
+        if not n:
+            return Replay([], start, elapsed, probes, reads, torn, hit, batched)
+        cols = tuple(zip(*outs))                      # each item of the fields' tuples
+        start, elapsed, probes, reads, torn = np.array(cols[1:6], np.int64)
+        return Replay(list(cols[0]), start, elapsed, probes, reads, torn,
+                      np.array(cols[6], bool), batched)
     # each field's analysis time from its counts, in integer ns
     cost = np.zeros(n, np.int64)
     for op, counts in work.ops.items():
