@@ -251,6 +251,7 @@ class FieldBurst:
         return {"strategy": self._strategy, "centres": centres, "failed": None,
                 "missing": missing, "markers": markers}
 
+
 def find_markers(image: np.ndarray, plan: "Plan | str" = "gait6") -> dict:
     """Run a plan once on a plain numpy field (non-zero = white) and return the result dict.
 
