@@ -97,7 +97,10 @@ def test_batch_equals_the_verbs_on_random_plans():
     """run_batch, field by field: the plain verbs' results, counts and reads."""
     seen = {"found": 0, "two found": 0, "excluded": 0, "fallback": 0, "compiled": 0}
 
-    @settings(max_examples=120, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+    # derandomised: the same 120 examples every run, so the check below that they reach every
+    # branch cannot fail by chance (a random draw once had no matrix with both its markers found)
+    @settings(max_examples=120, deadline=None, derandomize=True,
+              suppress_health_check=[HealthCheck.too_slow])
     @given(plan=plans(), seeds=st.lists(st.integers(0, 10_000), min_size=1, max_size=4))
     def check(plan, seeds):
         fields = np.stack([plan_field(plan, s) for s in seeds])
