@@ -217,6 +217,15 @@ def thread_counts() -> dict:
     return out
 
 
+def _cpu_with_children() -> float:
+    """CPU seconds of this process and of the child processes it has waited for (the memory
+    runs): the parent's own CPU time alone falls while it waits for them, which made every
+    run with the memory section look contended."""
+    own = time.process_time()
+    kids = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return own + kids.ru_utime + kids.ru_stime
+
+
 def load_average() -> list[float] | None:
     try:
         return [round(x, 2) for x in os.getloadavg()]
@@ -1318,7 +1327,7 @@ def main(argv: list[str] | None = None) -> int:
         import cv2
         cv2.setNumThreads(1)           # OpenCV's own thread pool: one thread, said in the output
     threads = thread_counts()
-    wall0, cpu0 = time.perf_counter(), time.process_time()
+    wall0, cpu0 = time.perf_counter(), _cpu_with_children()
     machine = machine_info()
     costs = CostTable()
     plan = load_plan("gait6")
@@ -1356,14 +1365,15 @@ def main(argv: list[str] | None = None) -> int:
     say("6. salt noise ...")
     noise = section_noise(fields[:min(n, 20 if q else 100)], truths, plan, args.repeat, costs,
                           NOISE_LEVELS, say)
-    cpu_share = (time.process_time() - cpu0) / (time.perf_counter() - wall0)
+    cpu_share = (_cpu_with_children() - cpu0) / (time.perf_counter() - wall0)
     comp = compile_delay(not q, say)
     allowed = pin.get("cpus_allowed_before") or 1
     load_end = load_average()
     contention = {"load_average_start": machine["load_average_start"],
                   "load_average_end": load_end, "cpu_share": cpu_share,
                   "cpus_allowed": allowed,
-                  "rule": "contended when this process had under 90 % of its CPU while timing, "
+                  "rule": "contended when this process (with the memory runs' processes it "
+                          "waited for) had under 90 % of its CPU while timing, "
                           "or the 1-minute load average exceeded the CPUs allowed",
                   "contended": bool(cpu_share < 0.9 or any(
                       la is not None and la[0] > allowed
