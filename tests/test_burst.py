@@ -187,12 +187,8 @@ def test_host_bursts_equal_the_plain_path():
     @example(seed=2, scenario=("abandon", 0.0, 3.0), plan=GAIT6, strategy="plan",
              costs=SLOW_PIXELS)
     def check(seed, scenario, plan, strategy, costs):
-        overrun, t0, deadline = _times(scenario)
         fields = [random_field(seed + j) for j in range(4)]
-        with counting_bursts(tally):
-            burst = host_fields(fields, plan, strategy, lambda p: p, costs, overrun, t0,
-                                deadline)
-        ref = host_fields(fields, plan, strategy, PlainPort, costs, overrun, t0, deadline)
+        burst, ref = bursts_and_reference(tally, fields, plan, strategy, costs, scenario)
         assert burst == ref
         outcomes.update(str(r[0]["failed"]).split(":")[0] for r in ref)
 
@@ -204,18 +200,25 @@ def test_host_bursts_equal_the_plain_path():
     assert outcomes["None"] > 0
 
 
+def bursts_and_reference(tally, fields, plan, strategy, costs, scenario):
+    """host_fields with run_plan's bursts counted in ``tally``, and again through PlainPort
+    (the verbs alone, never a burst): the two lists to compare."""
+    overrun, t0, deadline = _times(scenario)
+    with counting_bursts(tally):
+        burst = host_fields(fields, plan, strategy, lambda p: p, costs, overrun, t0, deadline)
+    return burst, host_fields(fields, plan, strategy, PlainPort, costs, overrun, t0, deadline)
+
+
 @NEEDS_COMPILED
 @pytest.mark.parametrize("plan", [GAIT6, BURST])
 def test_a_black_field_is_one_burst(plan):
     """On a black field every plan call is one accepted burst, charged as the verbs charge it."""
     fields = [np.zeros((FIELD_ROWS, FIELD_COLS), np.uint8)] * 4
-    overrun, t0, deadline = _times(("abandon", 0.0, 20.0))
     tally = Counter()
-    with counting_bursts(tally):
-        burst = host_fields(fields, plan, "plan", lambda p: p, CostTable(), overrun, t0,
-                            deadline)
-    ref = host_fields(fields, plan, "plan", PlainPort, CostTable(), overrun, t0, deadline)
+    burst, ref = bursts_and_reference(tally, fields, plan, "plan", CostTable(),
+                                      ("abandon", 0.0, 20.0))
     assert burst == ref
+    t0 = _times(("abandon", 0.0, 20.0))[1]
     assert tally == Counter({"tries": 2, "used": 2, "settle accepted": 2})
     # only the fixed matrices can be placed: their points, 0.1 ms each
     n = sum(s.matrix.n_points for s in plan.matrices if s.anchor == "fixed")
@@ -235,12 +238,9 @@ def test_bursts_on_read_only_and_writable_bytes(stored):
         out[...] = f
         return out
     fields = [as_stored(random_field(60 + j)) for j in range(4)]
-    overrun, t0, deadline = _times(("late", 0.0, None))
     tally = Counter()
-    with counting_bursts(tally):
-        burst = host_fields(fields, GAIT6, "plan", lambda p: p, CostTable(), overrun, t0,
-                            deadline)
-    ref = host_fields(fields, GAIT6, "plan", PlainPort, CostTable(), overrun, t0, deadline)
+    burst, ref = bursts_and_reference(tally, fields, GAIT6, "plan", CostTable(),
+                                      ("late", 0.0, None))
     assert burst == ref
     assert tally["used"] == 2
 
