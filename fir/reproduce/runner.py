@@ -262,9 +262,16 @@ def _in_parallel(settings: _Settings, order: list[str], jobs: int,
     """Run the experiments of ``order`` on ``jobs`` processes, one task at a time each; report
     each as it finishes.  An experiment split into parts (:meth:`Context.part`) is one task a
     part, and once every part is back, one more that runs it over them; its parts are handed
-    to it by key, so its results do not depend on where or in what order they ran.  An
-    experiment's error is raised here, after the others are stopped; a worker process that
-    dies is :class:`fir.sweep.engine.LostWorker`."""
+    to it by key, so its results do not depend on where or in what order they ran.
+
+    Only ``jobs`` tasks are in flight at once, the rest wait here in ``order``; an
+    experiment's run over its parts goes to the head of that queue as soon as its last part
+    is back.  Queued behind everything else (as a pool's own queue would hold it) the longest
+    experiment's last task -- its figures and claims -- would start only when all the others
+    had, and run while the other processes stand idle.  An experiment's error is raised here,
+    after the others are stopped; a worker process that dies is
+    :class:`fir.sweep.engine.LostWorker`."""
+    import collections
     import concurrent.futures as cf
     from concurrent.futures.process import BrokenProcessPool
 
@@ -274,13 +281,15 @@ def _in_parallel(settings: _Settings, order: list[str], jobs: int,
     got: dict[str, dict] = {name: {} for name in order}
     spent: dict[str, float] = {name: 0.0 for name in order}
     said: dict[str, dict] = {name: {} for name in order}
+    queue = collections.deque(task for name in order
+                              for task in ([(name, key, None) for key in keys[name]]
+                                           or [(name, None, None)]))
     engine = LocalEngine(jobs, _worker_setup, settings)
     try:
-        pending = set()
-        for name in order:
-            tasks = [(name, key, None) for key in keys[name]] or [(name, None, None)]
-            pending |= {engine.submit(_worker_run, [task]) for task in tasks}
-        while pending:
+        pending: set = set()
+        while queue or pending:
+            while queue and len(pending) < jobs:
+                pending.add(engine.submit(_worker_run, [queue.popleft()]))
             done, pending = cf.wait(pending, return_when=cf.FIRST_COMPLETED)
             for fut in done:
                 try:
@@ -296,8 +305,7 @@ def _in_parallel(settings: _Settings, order: list[str], jobs: int,
                     spent[name] += seconds
                     if len(got[name]) == len(keys[name]):
                         words = tuple(w for k in keys[name] for w in said[name][k])
-                        pending.add(engine.submit(_worker_run, [(name, None, (
-                            got[name], spent[name], words))]))
+                        queue.appendleft((name, None, (got[name], spent[name], words)))
     finally:
         engine.close()
 
