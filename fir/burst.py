@@ -51,12 +51,8 @@ from .search import FieldResult, _Ctx
 
 __all__ = ["run_plan_burst", "compiled", "compiled_available", "compile_seconds", "Layout"]
 
-try:                                    # the optional fast path: pip install 'fir-rig[fast]'
-    import numba as _numba
-except ImportError:                     # pragma: no cover - depends on the installation
-    _numba = None
-
 _ENABLED = os.environ.get("FIR_COMPILED", "1") != "0"
+_AVAILABLE: bool | None = None
 
 # -- the layout of a plan ------------------------------------------------------------------------
 
@@ -564,7 +560,7 @@ def _kernels():
     if _FIELD_KERNEL is None:
         t0 = time.perf_counter()
         # imported here: the algorithm's modules load no emulator module until they compile
-        from vme_sim.jit import compile_cached
+        from vme_sim.jit import compile_cached, numba_module
         g = globals()
         # each kernel sees the compiled functions it calls through the module's globals
 
@@ -574,8 +570,9 @@ def _kernels():
                 g["_field_kernel"]
             _warm_up()
 
-        compile_cached(_numba, g, ("_run", "_used", "_chord", "_chords", "_sq", "_plan_kernel",
-                                   "_batch_kernel", "_field_kernel"), warm_up)
+        compile_cached(numba_module(), g, ("_run", "_used", "_chord", "_chords", "_sq",
+                                           "_plan_kernel", "_batch_kernel", "_field_kernel"),
+                       warm_up)
         _COMPILE_S = time.perf_counter() - t0
     return _PLAN_KERNEL, _BATCH_KERNEL
 
@@ -620,8 +617,14 @@ def _entry(args):
 
 
 def compiled_available() -> bool:
-    """Whether the compiled path is in use (numba installed and ``FIR_COMPILED`` not ``0``)."""
-    return _numba is not None and _ENABLED
+    """Whether the compiled path is in use (numba installed and ``FIR_COMPILED`` not ``0``; the
+    optional fast path, ``pip install 'fir-rig[fast]'``).  numba is imported on the first call
+    (:func:`vme_sim.jit.numba_module`)."""
+    global _AVAILABLE
+    if _AVAILABLE is None:
+        from vme_sim.jit import numba_module
+        _AVAILABLE = _ENABLED and numba_module() is not None
+    return _AVAILABLE
 
 
 def compile_seconds() -> float | None:

@@ -131,12 +131,11 @@ def kernel():
         _TRIED = True
         if not _ENABLED:
             return None
-        try:
-            import numba
-        except ImportError:              # pragma: no cover - depends on the installation
-            return None
         # imported here: the algorithm's modules load no emulator module until they compile
-        from vme_sim.jit import compile_cached
+        from vme_sim.jit import compile_cached, numba_module
+        numba = numba_module()
+        if numba is None:                # pragma: no cover - depends on the installation
+            return None
         g = globals()
 
         def warm_up():

@@ -48,16 +48,11 @@ import os
 import numpy as np
 
 from .framestore import field_image
-from .jit import compile_cached
+from .jit import compile_cached, numba_module
 from .video import FIELD_COLS, FIELD_ROWS
 
 __all__ = ["coverage", "coverage_available", "digitise_coverage", "merge_boxes", "prepare",
            "MAX_PIECES"]
-
-try:                                    # the optional fast path: pip install 'fir-rig[fast]'
-    import numba as _numba
-except ImportError:                     # pragma: no cover - depends on the installation
-    _numba = None
 
 _ENABLED = os.environ.get("VME_COMPILED", "1") != "0"
 
@@ -69,8 +64,9 @@ _EPS_D2 = 1e-18
 
 
 def coverage_available() -> bool:
-    """Whether the compiled coverage is in use (numba installed and ``VME_COMPILED`` not ``0``)."""
-    return _numba is not None and _ENABLED
+    """Whether the compiled coverage is in use (numba installed and ``VME_COMPILED`` not ``0``;
+    the optional fast path, ``pip install 'fir-rig[fast]'``)."""
+    return _ENABLED and numba_module() is not None
 
 
 def _boxes(rows, cols, vis, ext_r, ext_c, parity, jmax, box):
@@ -384,7 +380,7 @@ def _kernel():
     global _KERNEL
     if _KERNEL is None:
         # the kernel sees the compiled functions it calls through the module's globals
-        compile_cached(_numba, globals(),
+        compile_cached(numba_module(), globals(),
                        ("_boxes", "_constants", "_cover_row", "_row_buffers", "_unpack", "_coverage",
                         "_merge", "_store_row", "_digitised"), _warm_up)
         _KERNEL = globals()["_coverage"]

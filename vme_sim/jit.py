@@ -10,6 +10,10 @@ A signal that arrives while numba compiles or loads lands inside LLVM's callback
 the exception the program's handler raises cannot stop anything (Python prints it as
 ignored, a traceback on stderr, and the compile goes on).  So SIGINT and SIGTERM are only
 noted while the kernels are compiled, and handed to the program's handler when they are done.
+
+numba itself is imported on first need (:func:`numba_module`), not with the modules that
+hold kernels: it takes about a third of a second, which a process that never compiles (the
+command line's help, a run's parent process that hands the work to others) need not spend.
 """
 
 from __future__ import annotations
@@ -17,9 +21,26 @@ from __future__ import annotations
 import contextlib
 import signal
 import threading
-from typing import Callable, Iterable, Iterator
+from typing import Any, Callable, Iterable, Iterator
 
-__all__ = ["compile_cached"]
+__all__ = ["compile_cached", "numba_module"]
+
+_NUMBA: Any = None
+_LOOKED = False
+
+
+def numba_module():
+    """The ``numba`` module, imported on the first call, or None if it is not installed (or
+    does not import: then the pure-Python paths run, as without it)."""
+    global _NUMBA, _LOOKED
+    if not _LOOKED:
+        _LOOKED = True
+        try:
+            import numba
+        except ImportError:
+            numba = None
+        _NUMBA = numba
+    return _NUMBA
 
 
 def compile_cached(numba, namespace: dict, names: Iterable[str],
