@@ -38,6 +38,8 @@ import numpy as np
 
 from .matrix import Rectangle, SearchMatrix
 from .plan import Plan
+from . import search as _search
+from .port import burst_verbs
 from .search import FieldResult, _centre, _ctx, failure_reason, run_plan, search_matrix
 
 __all__ = ["PlanStrategy", "SystematicStrategy", "TrackingStrategy", "full_picture_matrix"]
@@ -91,6 +93,14 @@ class SystematicStrategy:
         matrix), the exclusion radius and the centre method.
     region : (row0, row1, col0, col1), optional
         Field lines and pixels, ends exclusive; default the whole picture.
+
+    Notes
+    -----
+    On a port that offers bursts (the emulated host) the scan is first run as one compiled
+    burst of its one matrix (:func:`fir.burst.run_plan_burst`); where the port refuses it
+    (the deadline falls inside the scan, the memory is being written) or the plan is one the
+    kernel does not do, the verbs scan, with the same results and charges
+    (``tests/test_burst.py``).
     """
 
     name = "systematic"
@@ -105,7 +115,9 @@ class SystematicStrategy:
         markers = plan.markers
         self._spec = replace(base, name="systematic", markers=markers, helper=False,
                              anchor="fixed", offset=(0.0, 0.0), expect=None, matrix=sm,
-                             bounds_check=False)
+                             bounds_check=False, exclude=())
+        # the scan as a plan of its one matrix, for a port that offers bursts
+        self._scan = replace(plan, name=f"{plan.name}-systematic", matrices=(self._spec,))
 
     def __call__(self, port, index: int) -> tuple[FieldResult, dict]:
         plan = self.plan
@@ -113,17 +125,22 @@ class SystematicStrategy:
         counts = getattr(port, "counts", None)
         p0 = counts["probe"] if counts is not None else 0
         r0 = getattr(port, "reads", 0)
-        try:
-            mr = search_matrix(port, self._spec, 0, 0, _ctx(plan))
-        except (IndexError, TimeoutError) as exc:
-            # the deadline (or a bus error) stopped the scan: keep what it had found
-            res.failed = failure_reason(exc)
-            mr = getattr(exc, "partial", None)
-            if mr is None:
-                res.centres = {nm: None for nm in plan.markers}
-                res.markers = {nm: {"probes": 0, "reads": 0} for nm in plan.markers}
-                return res, {}
-        found = sorted(((c, mr.probes[nm]) for nm, c in mr.centres.items() if c is not None),
+        got = self._burst(port)
+        if got is not None:
+            centres, probes = got
+        else:
+            try:
+                mr = search_matrix(port, self._spec, 0, 0, _ctx(plan))
+            except (IndexError, TimeoutError) as exc:
+                # the deadline (or a bus error) stopped the scan: keep what it had found
+                res.failed = failure_reason(exc)
+                mr = getattr(exc, "partial", None)
+                if mr is None:
+                    res.centres = {nm: None for nm in plan.markers}
+                    res.markers = {nm: {"probes": 0, "reads": 0} for nm in plan.markers}
+                    return res, {}
+            centres, probes = mr.centres, mr.probes
+        found = sorted(((c, probes[nm]) for nm, c in centres.items() if c is not None),
                        key=lambda cp: cp[0][0])
         names = plan.markers
         res.centres = {nm: None for nm in names}
@@ -136,6 +153,22 @@ class SystematicStrategy:
         if hasattr(port, "reads"):
             res.markers[names[0]]["total_reads"] = port.reads - r0
         return res, {}
+
+    def _burst(self, port) -> tuple[dict, dict] | None:
+        """The scan as one compiled burst (:func:`fir.burst.run_plan_burst`): its centres and
+        probes per marker, in the order :func:`fir.search.search_matrix` gives them; or None
+        (nothing charged) where the port, the plan or the field leaves it to the verbs.
+
+        The scan is one matrix of every marker with no exclusion areas from outside it, so
+        the burst's markers are named in the order they were found, and a marker's probes
+        are its share of the matrix's, as the verbs count them."""
+        bv = burst_verbs(port)
+        if bv is None:
+            return None
+        res = _search.run_plan_burst(port, self._scan, _ctx(self._scan), bv)
+        if res is None:
+            return None
+        return res.centres, {nm: st["probes"] for nm, st in res.markers.items()}
 
 
 class TrackingStrategy:

@@ -140,8 +140,10 @@ def counting_bursts(tally: Counter):
 
 # -- 1. the host: bursts against the plain reference -----------------------------------------
 
-def host_fields(fields, plan, strategy, wrap, costs, overrun, t0, deadline):
+def host_fields(fields, plan, strategy, wrap, costs, overrun, t0, deadline, region=None):
     """Analyse fields 0 and 1 in turn (memories 0 and 1) with one program, recording no events.
+
+    The program is ``plan`` run by ``strategy`` (a systematic scan of ``region`` if given).
 
     Field 1 starts one field time after field 0 (or when field 0's analysis ends, if later);
     its deadline is one field time after field 0's.  Returns, per field, the program's result
@@ -152,7 +154,8 @@ def host_fields(fields, plan, strategy, wrap, costs, overrun, t0, deadline):
         fs.write(k, f)
     clock = Clock(t0)
     host = Host(fs, clock, costs)
-    program = _program(plan, strategy)
+    program = (_program(plan, strategy) if region is None
+               else FirProgram(plan, "systematic", region=region))
     out = []
     for k in (0, 1):
         clock.advance_to(t0 + k * FIELD_NS)
@@ -200,13 +203,49 @@ def test_host_bursts_equal_the_plain_path():
     assert outcomes["None"] > 0
 
 
-def bursts_and_reference(tally, fields, plan, strategy, costs, scenario):
+def bursts_and_reference(tally, fields, plan, strategy, costs, scenario, region=None):
     """host_fields with run_plan's bursts counted in ``tally``, and again through PlainPort
     (the verbs alone, never a burst): the two lists to compare."""
     overrun, t0, deadline = _times(scenario)
     with counting_bursts(tally):
-        burst = host_fields(fields, plan, strategy, lambda p: p, costs, overrun, t0, deadline)
-    return burst, host_fields(fields, plan, strategy, PlainPort, costs, overrun, t0, deadline)
+        burst = host_fields(fields, plan, strategy, lambda p: p, costs, overrun, t0, deadline,
+                            region)
+    return burst, host_fields(fields, plan, strategy, PlainPort, costs, overrun, t0, deadline,
+                              region)
+
+
+@NEEDS_COMPILED
+def test_systematic_bursts_equal_the_plain_path():
+    """The systematic scan of a region, run as one burst, gives the verbs' results, counts,
+    reads, torn reads and clock, field after field; where the deadline or the memory refuses
+    the burst, the verbs do the field from the same time."""
+    tally = Counter()
+    outcomes = Counter()
+    corners = st.tuples(st.integers(0, FIELD_ROWS - 1), st.integers(1, 120),
+                        st.integers(0, FIELD_COLS - 1), st.integers(1, 200))
+
+    @settings(max_examples=60, deadline=None)
+    @given(seed=st.integers(0, 10_000), scenario=SCENARIOS, plan=st.sampled_from([GAIT6, BURST]),
+           corner=corners, costs=COSTS)
+    # the whole picture (the deadline refuses it), and a region of two markers that fits
+    @example(seed=3, scenario=("abandon", 0.0, 20.0), plan=GAIT6, corner=(0, 256, 0, 388),
+             costs=CostTable())
+    @example(seed=1, scenario=("late", 0.0, None), plan=BURST, corner=(0, 60, 0, 200),
+             costs=CostTable())
+    def check(seed, scenario, plan, corner, costs):
+        r0, h, c0, w = corner
+        region = (r0, min(r0 + h, FIELD_ROWS), c0, min(c0 + w, FIELD_COLS))
+        fields = [random_field(seed + j) for j in range(4)]
+        burst, ref = bursts_and_reference(tally, fields, plan, "systematic", costs, scenario,
+                                          region)
+        assert burst == ref
+        outcomes.update(str(r[0]["failed"]).split(":")[0] for r in ref)
+
+    check()
+    # the test cannot pass by always falling back on the verbs, nor by never meeting the deadline
+    assert tally["used"] == tally["settle accepted"] > 0
+    assert tally["settle refused"] > 0
+    assert outcomes["None"] > 0 and outcomes["deadline"] > 0, outcomes
 
 
 @NEEDS_COMPILED
