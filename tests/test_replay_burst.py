@@ -199,3 +199,45 @@ def test_field_burst_result_is_the_program_output(plan):
             assert work.result() == prog(b, None)
             assert _port_state(a) == _port_state(b)
     assert taken >= 5
+
+
+@NEEDS_COMPILED
+def test_the_rig_offers_each_field_as_one_burst_with_the_verbs_results():
+    """Rig.run with the program's burst gives the records of the program called on every
+    field (and of the plain verbs): times, counts, torn reads, errors and results, with
+    dropped, held and bit-flipped fields, bus timeouts, every overrun mode and both
+    deadlines; the burst is taken on some fields and refused on others."""
+    from vme_sim.faults import Faults
+    from vme_sim.rig import Rig
+    from vme_sim.scene.gait import GaitScene
+
+    calls = []
+    real = HostPort.burst
+
+    def spy(port, work):
+        calls.append(real(port, work))
+        return calls[-1]
+
+    @settings(max_examples=12, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+    @given(seed=st.integers(0, 10_000),
+           costs=st.sampled_from([CostTable(), SLOW_PIXELS, CostTable.parse("probe=0.3")]),
+           overrun=st.sampled_from(["abandon", "late", "skip"]),
+           deadline=st.sampled_from(["policy", "race"]),
+           faults=st.sampled_from([Faults(), Faults(dropout_rate=0.2, seed=3),
+                                   Faults(dropout_rate=0.2, dropout_kind="black", seed=4),
+                                   Faults(bitflip_rate=1e-3, bus_timeout_rate=2e-3, seed=5)]))
+    def check(seed, costs, overrun, deadline, faults):
+        def records(program):
+            rig = Rig(GaitScene(seed=seed), costs=costs, overrun=overrun, deadline=deadline,
+                      faults=faults)
+            return [r.to_json() for r in rig.run(program, 12)]
+        HostPort.burst = spy
+        try:
+            got = records(FirProgram(GAIT6))
+        finally:
+            HostPort.burst = real
+        assert got == records(_new_port_a_field(FirProgram(GAIT6)))
+        assert got == records(lambda port, info: FirProgram(GAIT6)(PlainPort(port), info))
+
+    check()
+    assert any(calls) and not all(calls), calls.count(True)

@@ -113,7 +113,7 @@ from .framestore import Framestore, field_image
 from .host import DEADLINE_MODES, OVERRUN_MODES, Host
 from .log import LogWriter
 from .scene.base import Scene
-from .video import FIELD_NS, field_start_ns
+from .video import FIELD_COLS, FIELD_NS, FIELD_ROWS, field_start_ns
 
 __all__ = ["Rig", "FieldInfo", "FieldRecord", "RunSummary", "describe_program", "Program"]
 
@@ -476,7 +476,10 @@ class Rig:
         Parameters
         ----------
         program : callable
-            ``program(port, info) -> dict``.
+            ``program(port, info) -> dict``.  With a ``burst(shape)`` method (see
+            :mod:`vme_sim.replay`) each field, but a stale one, is first offered to the
+            port as that one burst, and ``program`` is called where the port refuses
+            it (on the cost table's host, with no ``events``).
         fields : int
             Number of fields (>= 0); 50 a second.
         log : path-like, optional
@@ -580,6 +583,11 @@ class Rig:
             bound.lut_register[:] = digimax.lut.tobytes()
         timed = self.timing is not None
         mode = self.overrun
+        # the program's work on a field as one burst, where it has one (vme_sim.replay): on the
+        # cost table's host with no timeline; a stale field always goes to the program
+        prepare = getattr(program, "burst", None)
+        work = (prepare((FIELD_ROWS, FIELD_COLS)) if callable(prepare) and not timed
+                and events is None else None)
         k = 0
         while k < fields:
             start = field_start_ns(k)
@@ -593,11 +601,14 @@ class Rig:
                                      "deadline_ns": deadline, "held_field": held})
             port = host.port(mem, k & 1, k, deadline, mode, events)
             error = None
-            try:
-                result = program(port, info)
-            except (BusError, FieldDeadline) as exc:
-                error = f"{type(exc).__name__}: {exc}"
-                result = {}
+            if work is not None and (held is None or held >= k) and port.burst(work):
+                result = work.result()
+            else:
+                try:
+                    result = program(port, info)
+                except (BusError, FieldDeadline) as exc:
+                    error = f"{type(exc).__name__}: {exc}"
+                    result = {}
             if result is None:
                 result = {}
             if not isinstance(result, dict):
