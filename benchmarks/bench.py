@@ -292,24 +292,36 @@ def interleaved(methods: dict, repeat: int, min_seconds: float = 0.0) -> tuple[d
     process CPU time of the same calls goes to :data:`CPU_SECONDS` (on a
     shared machine it leaves out the time other work had the CPU; wall time
     is what a user waits).
+
+    Every timing starts after a garbage collection of what the timings before it left.  The
+    objects alive before the first one (the libraries', this script's, the fields) are frozen
+    out of the collector meanwhile (``gc.freeze``): they are not garbage, and rescanning
+    them -- numba alone brings over 100,000 -- made each collection take about 60 ms, most
+    of a quick run.  The collections the timed code itself triggers skip them too, for every
+    method alike.
     """
     outputs, calls = {}, {}
-    for name, fn in methods.items():                                # warm-up
-        t0 = time.perf_counter_ns()
-        outputs[name] = fn()
-        took = (time.perf_counter_ns() - t0) / 1e9
-        calls[name] = max(1, math.ceil(min_seconds / took)) if took > 0 else 1
-    seconds: dict[str, list[float]] = {name: [] for name in methods}
-    cpu: dict[str, list[float]] = {name: [] for name in methods}
-    for _ in range(repeat):
-        for name, fn in methods.items():
-            gc.collect()
-            c0 = time.process_time_ns()
+    gc.collect()
+    gc.freeze()
+    try:
+        for name, fn in methods.items():                            # warm-up
             t0 = time.perf_counter_ns()
-            for _ in range(calls[name]):
-                outputs[name] = fn()
-            seconds[name].append((time.perf_counter_ns() - t0) / 1e9 / calls[name])
-            cpu[name].append((time.process_time_ns() - c0) / 1e9 / calls[name])
+            outputs[name] = fn()
+            took = (time.perf_counter_ns() - t0) / 1e9
+            calls[name] = max(1, math.ceil(min_seconds / took)) if took > 0 else 1
+        seconds: dict[str, list[float]] = {name: [] for name in methods}
+        cpu: dict[str, list[float]] = {name: [] for name in methods}
+        for _ in range(repeat):
+            for name, fn in methods.items():
+                gc.collect()
+                c0 = time.process_time_ns()
+                t0 = time.perf_counter_ns()
+                for _ in range(calls[name]):
+                    outputs[name] = fn()
+                seconds[name].append((time.perf_counter_ns() - t0) / 1e9 / calls[name])
+                cpu[name].append((time.process_time_ns() - c0) / 1e9 / calls[name])
+    finally:
+        gc.unfreeze()
     CPU_SECONDS.clear()
     CPU_SECONDS.update(cpu)
     return seconds, outputs
@@ -1276,7 +1288,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="stored fields analysed in sections 1 and 3 (default: the whole trace; "
                         "quick 60)")
     p.add_argument("--scaling-fields", type=_positive_int, default=None, metavar="N",
-                   help="fields a point in section 5 (default 100; quick 20)")
+                   help="fields a point in section 5 (default 100; quick 10)")
     p.add_argument("--trace", type=Path, default=DEFAULT_TRACE, metavar="FILE",
                    help="six-marker gait trace (default traces/gait_seed0.npz)")
     p.add_argument("--long-fields", type=_positive_int, default=None, metavar="N",
@@ -1340,7 +1352,7 @@ def main(argv: list[str] | None = None) -> int:
         parser.error(f"--trace {args.trace}: no marker {', '.join(missing)} for gait6")
     available_fields = trace_scene.trace.n_fields
     n = min(args.fields or (60 if q else available_fields), available_fields)
-    n_scaling = min(args.scaling_fields or (20 if q else 100), available_fields)
+    n_scaling = min(args.scaling_fields or (10 if q else 100), available_fields)
 
     say(f"digitising {n} fields of {args.trace.name} through camera + Digimax ...")
     fields, truths = digitise(trace_scene, n)
@@ -1363,7 +1375,7 @@ def main(argv: list[str] | None = None) -> int:
     scal = section_scaling(fields, truths, trace_scene, plan, n_scaling, args.repeat,
                            QUICK_SIZE_FACTORS if q else SIZE_FACTORS, costs, say)
     say("6. salt noise ...")
-    noise = section_noise(fields[:min(n, 20 if q else 100)], truths, plan, args.repeat, costs,
+    noise = section_noise(fields[:min(n, 10 if q else 100)], truths, plan, args.repeat, costs,
                           NOISE_LEVELS, say)
     cpu_share = (_cpu_with_children() - cpu0) / (time.perf_counter() - wall0)
     comp = compile_delay(not q, say)
