@@ -1,4 +1,4 @@
-"""Writing a reproduction figure: one place for its layout, resolution and caption."""
+"""Writing a reproduction figure: one place for its layout, resolution, caption and style."""
 
 from __future__ import annotations
 
@@ -6,7 +6,14 @@ from vme_sim.files import atomic_path
 
 from .context import Context
 
-__all__ = ["save_figure"]
+__all__ = ["FIGURE_STYLE", "save_figure"]
+
+FIGURE_STYLE: dict = {"text.hinting": "no_hinting"}
+"""matplotlib settings every experiment draws its figures with (:func:`fir.reproduce.runner`
+applies them around each experiment's ``run``).  Text is drawn without hinting: matplotlib
+3.11 fits every glyph to the pixel grid anew, and its text took about 3.8 times as long as
+3.10's; unhinted, the figures' text drew 35 % faster and the whole reproduction took 4-8 %
+less time, the letters the same at these sizes but for a softer edge."""
 
 
 def save_figure(ctx: Context, fig, name: str, caption: str, dpi: int = 110) -> str:

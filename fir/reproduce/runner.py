@@ -39,6 +39,7 @@ from vme_sim.files import atomic_path
 from vme_sim.video import FIELD_NS
 
 from .context import Context
+from .figsave import FIGURE_STYLE
 from .film import Film
 from .plans import plan_table
 from .report import render_report
@@ -208,11 +209,14 @@ def _experiment(settings: _Settings, film: Film, name: str, parts: dict | None =
                 part_seconds: float = 0.0, part_said: tuple = ()) -> _Outcome:
     """Run experiment ``name`` with its own :class:`Context` over the run's film, given the
     ``parts`` of it already computed (:meth:`Context.part`), which took ``part_seconds``."""
+    import matplotlib
+
     module = importlib.import_module(f"fir.reproduce.{name}")
     said: list[str] = []
     ctx = _context(settings, film, said, parts)
     t0 = time.perf_counter()
-    claims = [c.to_json() for c in module.run(ctx)]
+    with matplotlib.rc_context(FIGURE_STYLE):
+        claims = [c.to_json() for c in module.run(ctx)]
     seconds = round(time.perf_counter() - t0 + part_seconds, 2)
     return _Outcome(name, module.TITLE, claims, dict(ctx.figures), dict(ctx.scene), seconds,
                     tuple(said) + tuple(part_said))
