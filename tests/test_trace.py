@@ -98,6 +98,43 @@ def test_trace_scene_interpolates_between_samples(trace_file):
     assert ts.noise_sigma == 0.03 and ts.marker_names == s.marker_names
 
 
+def test_a_few_instants_are_played_as_many(trace_file, monkeypatch):
+    """A camera's few instants (the short path, worked out in Python) give exactly what the
+    array path gives for them: stored instants, instants between samples, before the first
+    and after the last, markers hidden and extras."""
+    from hypothesis import given, settings, strategies as st
+
+    import vme_sim.scene.trace as trace_mod
+
+    path, tr = trace_file
+    ts = TraceScene(path)
+    lo, hi = int(tr.t_ns[0]), int(tr.t_ns[-1])
+    stored = st.sampled_from(tr.t_ns.tolist())
+    anywhere = st.integers(lo - 50 * MS, hi + 50 * MS)
+    # the stored instants where a marker is hidden or shown, and the ones just before them
+    vis = np.asarray(tr.markers.visible)
+    turns = np.flatnonzero((vis[1:] != vis[:-1]).any(axis=1))
+    assert turns.size                                   # the scene hides the heel a while
+    turning = st.sampled_from(np.concatenate([tr.t_ns[turns], tr.t_ns[turns + 1]]).tolist())
+    instants = st.lists(st.one_of(stored, anywhere, turning, st.just(lo), st.just(hi)),
+                        min_size=1, max_size=trace_mod._FEW)
+
+    @settings(max_examples=150, deadline=None)
+    @given(t=instants)
+    def check(t):
+        t = np.array(t, np.int64)
+        few = {fn: getattr(ts, fn)(t) for fn in ("markers", "extras")}
+        with monkeypatch.context() as m:
+            m.setattr(trace_mod, "_FEW", 0)               # every call through the array path
+            many = {fn: getattr(ts, fn)(t) for fn in ("markers", "extras")}
+        for fn in few:
+            for k in BLOB:
+                a, b = getattr(few[fn], k), getattr(many[fn], k)
+                assert a.dtype == b.dtype and np.array_equal(a, b), (fn, k)
+
+    check()
+
+
 def _rewrite(src, dst, **changes):
     with np.load(src, allow_pickle=False) as z:
         arrays = {k: z[k] for k in z.files}

@@ -442,14 +442,14 @@ class _Player:
             at.append(j + 1 if f >= 1.0 else j)
             if f != 0.0:
                 exact = False
-        if exact:
-            v = self.vals[idx]
-        else:
-            i = np.array(idx, np.intp)
-            w = np.array(wts)
-            base = self.vals[i]
-            v = np.where((w == 0)[:, None], base, base + w[:, None] * self.step[i])
-        return self._blobs(v, self.visible[at])
+        # take() with an index array: a third of the time of indexing with a list
+        i = np.array(idx, np.intp)
+        if exact:                # every instant a stored one: at == idx
+            return self._blobs(self.vals.take(i, axis=0), self.visible.take(i, axis=0))
+        w = np.array(wts)
+        base = self.vals.take(i, axis=0)
+        v = np.where((w == 0)[:, None], base, base + w[:, None] * self.step.take(i, axis=0))
+        return self._blobs(v, self.visible.take(np.array(at, np.intp), axis=0))
 
     def _blobs(self, v: np.ndarray, vis: np.ndarray) -> Blobs:
         n = self.n
