@@ -21,12 +21,12 @@ def register(sub: argparse._SubParsersAction) -> None:
                     "table: the paper's figure, the emulator's, and whether they agree. "
                     "The experiments run on --jobs processes at once; the files are the same "
                     "whatever --jobs is. Measured on an otherwise idle 2-core AMD EPYC (AVX2): "
-                    "9.2-9.3 s of wall time on two processes (about 17 s of CPU), up to 13.8 s "
-                    "in a slower hour of the same machine; --quick 6.2-6.4 s.")
+                    "9.2-13.8 s of wall time on two processes (17-25 s of CPU), over an hour in "
+                    "which the machine's speed moved by half; --quick 6.2-8.9 s.")
     p.add_argument("--out", metavar="DIR", default="reproduction",
                    help="output folder (default: ./reproduction)")
     p.add_argument("--quick", action="store_true",
-                   help="smaller samples and shorter traces (6.2-6.4 s of wall time on two processes)")
+                   help="smaller samples and shorter traces (6.2-8.9 s of wall time on two processes)")
     p.add_argument("--seed", type=ranged("--seed"), default=1, help="seed of every random draw (default 1)")
     p.add_argument("--jobs", type=ranged("--jobs"), default=None, metavar="N",
                    help=f"experiments run at once, each in its own process "
