@@ -556,7 +556,7 @@ _COMPILE_S: float | None = None
 
 def _kernels():
     """The compiled kernels (compiled, or loaded from numba's cache, on first use)."""
-    global _PLAN_KERNEL, _BATCH_KERNEL, _COMPILE_S
+    global _COMPILE_S
     if _FIELD_KERNEL is None:
         t0 = time.perf_counter()
         # imported here: the algorithm's modules load no emulator module until they compile

@@ -165,6 +165,7 @@ class SystematicStrategy:
         bv = burst_verbs(port)
         if bv is None:
             return None
+        # through the search module, where run_plan finds it too (and a test can watch both)
         res = _search.run_plan_burst(port, self._scan, _ctx(self._scan), bv)
         if res is None:
             return None

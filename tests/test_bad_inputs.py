@@ -470,7 +470,7 @@ CASES: list[Case] = [
     C("range", "plan check big.toml", "start_angle", {"big.toml": plan_text(arc(start_angle="-1e300"))}),
     C("range", "plan check big.toml", "picture.rows",
       {"big.toml": plan_text(top="picture = { rows = 1000000000, cols = 1000000000 }")}),
-    C("range", f"run --plan big.toml --strategy systematic --seconds 0.02", "picture.rows",
+    C("range", "run --plan big.toml --strategy systematic --seconds 0.02", "picture.rows",
       {"big.toml": plan_text(top="picture = { rows = 1000000000, cols = 1000000000 }")}),
     C("range", "plan check big.toml", "marker_diameter", {"big.toml": plan_text(top="marker_diameter = 1e300")}),
     C("range", "plan check big.toml", "marker_diameter", {"big.toml": plan_text(top="marker_diameter = 1e-300")}),

@@ -16,14 +16,14 @@ from test_fast_path import GAIT6, MIXED, PIXEL_COSTS, SLOW_PIXELS, HideFast, Poi
 from vme_sim import Rig
 from vme_sim.clock import Clock
 from vme_sim.costs import CostTable
-from vme_sim.errors import BusError, FieldDeadline, RaceLost
+from vme_sim.errors import FieldDeadline, RaceLost
 from vme_sim.framestore import Framestore
 from vme_sim.host import Host
 from vme_sim.m68k import available
 from vme_sim.replay import replay
 from vme_sim.scene.builtin import MovingMarkers
-from vme_sim.video import (FIELD_COLS, FIELD_NS, FIELD_ROWS, FIRST_STORED_LINE, LINE_NS,
-                           field_start_ns, row_written_ns)
+from vme_sim.video import (FIELD_COLS, FIELD_ROWS, FIRST_STORED_LINE, LINE_NS, field_start_ns,
+                           row_written_ns)
 
 TRACE = Path(__file__).resolve().parents[1] / "traces" / "gait_seed0.npz"
 needs_cpu = pytest.mark.skipif(not available(), reason="the optional 68000 core (machine68k) is "
@@ -233,7 +233,7 @@ def test_the_race_never_ends_a_field_before_the_policy_does(seed, probe_ms, rows
         except FieldDeadline as exc:
             got = exc
         out[deadline] = (got, port.reads, port.now_ns, port.counts.get("probe", 0))
-    (pol, pol_reads, pol_t, _), (race, race_reads, race_t, _) = out["policy"], out["race"]
+    (pol, pol_reads, _, _), (race, race_reads, _, _) = out["policy"], out["race"]
     if not isinstance(pol, Exception):
         assert out["policy"] == out["race"]
     else:
